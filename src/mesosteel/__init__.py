@@ -1,0 +1,38 @@
+"""mesosteel: mesoscale simulation of steel processing.
+
+Areas (one subpackage each):
+
+- :mod:`mesosteel.thermo`   Fe–C CALPHAD thermodynamics (Gustafson 1985).
+- :mod:`mesosteel.crystal`  cubic rotations, orientations, lattice correspondences.
+- :mod:`mesosteel.pf`       phase-field models on uniform grids (engine, martensite, bainite).
+- :mod:`mesosteel.sph`      smoothed-particle hydrodynamics.
+- :mod:`mesosteel.io`       HDF5/XDMF writers, previews, checkpoints (no physics).
+- :mod:`mesosteel.parallel` distributed runs.
+
+Data flows one way: case file → validated config (:mod:`mesosteel.config`) → model
+state + kernels (a :class:`mesosteel.model.Model`) → driver loop (:mod:`mesosteel.driver`)
+→ writers (:mod:`mesosteel.io`).
+"""
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+__all__ = ["run", "load_case", "__version__"]
+
+
+def run(case, out=None, overrides=None, **kwargs):
+    """Run a case (path, shipped case name, or dict) and write its outputs to ``out``.
+
+    Same as ``mesosteel run CASE --out OUT --set k=v ...``. Returns the summary dict.
+    See :func:`mesosteel.driver.run` for all keyword arguments.
+    """
+    from .driver import run as _run
+
+    return _run(case, out=out, overrides=overrides, **kwargs)
+
+
+def load_case(case, overrides=None):
+    """Load and validate a case (path, shipped name or dict) into its typed config."""
+    from .config import load_case as _load
+
+    return _load(case, overrides=overrides)

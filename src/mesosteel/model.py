@@ -1,0 +1,165 @@
+"""The contract between a model and the driver.
+
+A model owns its state (NumPy arrays) and its kernels; the driver owns the time loop, the
+schedule, checkpoints and the writers. A model never writes files: it hands the driver a
+:class:`GridFrame` or :class:`ParticleFrame` to write, scalar ``diagnostics()`` for the
+time series, ``tables()`` for CSV output and ``summary()`` for ``summary.json``.
+
+Standard names (shared by every model, used as HDF5 dataset / XDMF attribute names):
+grid fields ``phi``, ``c`` (carbon, mole fraction), ``T`` (K), ``grain_id``,
+``driving_force`` (J/m^3); particle attributes ``mass``, ``density``, ``pressure``,
+``velocity``, ``temperature``, ``internal_energy``, ``entropy``, ``fluid_type``.
+"""
+from __future__ import annotations
+
+import json
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from .config import CaseBase
+from .errors import CaseError, ModelRangeError
+
+
+@dataclass
+class GridFrame:
+    """Fields on a uniform grid, to be written at one output time.
+
+    ``fields`` maps a name to an array of the grid's shape, indexed ``[i, j(, k)]`` with
+    ``i`` along x. ``spacing`` and ``origin`` are in ``length_unit`` (``"m"``, or
+    ``"grid"`` for dimensionless models).
+    """
+
+    fields: dict[str, np.ndarray]
+    spacing: tuple[float, ...]
+    origin: tuple[float, ...] | None = None
+    length_unit: str = "m"
+    units: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return next(iter(self.fields.values())).shape
+
+
+@dataclass
+class ParticleFrame:
+    """Particles at one output time: ``positions`` of shape (N, d) and attributes of shape
+    (N,) or (N, d). Wall and virtual particles, if written, carry ``fluid_type = -1``."""
+
+    positions: np.ndarray
+    attributes: dict[str, np.ndarray]
+    length_unit: str = "m"
+    units: dict[str, str] = field(default_factory=dict)
+
+
+class Model(ABC):
+    """Base class of every model run by the driver.
+
+    Subclasses set ``Config`` (their case schema), build their state in ``__init__``
+    (validating shapes, stability and memory there, raising :class:`CaseError`), and
+    implement :meth:`advance`, :meth:`frame`, :meth:`state_arrays` and
+    :meth:`load_state_arrays`.
+    """
+
+    Config: ClassVar[type[CaseBase]]
+
+    def __init__(self, case: CaseBase):
+        self.case = case
+        self.step = 0            # steps taken
+        self.time = 0.0          # model time (s for SI models, model units otherwise)
+        self.rng = np.random.default_rng(case.run.seed)
+
+    # --- required ------------------------------------------------------------------
+    dt: float
+    #: cell or particle updates per step (for updates_per_s)
+    n_updates: int
+
+    @abstractmethod
+    def advance(self, nsteps: int) -> None:
+        """Take ``nsteps`` time steps, updating ``self.step`` and ``self.time``."""
+
+    @abstractmethod
+    def frame(self) -> GridFrame | ParticleFrame:
+        """What to write at an output time."""
+
+    @abstractmethod
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Every array needed to continue bit-for-bit (RNG, step and time are saved by the
+        driver)."""
+
+    @abstractmethod
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore the arrays returned by :meth:`state_arrays`."""
+
+    # --- optional ------------------------------------------------------------------
+    def diagnostics(self) -> dict[str, float]:
+        """Cheap scalar diagnostics recorded at each output (free energy, fractions...)."""
+        return {}
+
+    def summary(self) -> dict:
+        """Key figures of the run for ``summary.json`` (model-specific keys)."""
+        return {}
+
+    def tables(self) -> dict[str, dict[str, np.ndarray]]:
+        """Tables (name → columns) written as CSV at the end of the run."""
+        return {}
+
+    def check(self) -> None:
+        """Raise :class:`ModelRangeError` if the state left the valid range.
+
+        The default checks that every state array is finite and names the first bad
+        cell/particle.
+        """
+        for name, arr in self.state_arrays().items():
+            a = np.asarray(arr)
+            if a.dtype.kind != "f":
+                continue
+            bad = ~np.isfinite(a)
+            if bad.any():
+                idx = np.unravel_index(int(np.argmax(bad)), a.shape)
+                raise ModelRangeError(name, idx, self.step, value=float(a[idx]))
+
+    # --- helpers used by the driver --------------------------------------------------
+    def rng_state(self) -> str:
+        return json.dumps(self.rng.bit_generator.state)
+
+    def set_rng_state(self, text: str) -> None:
+        self.rng.bit_generator.state = json.loads(text)
+
+
+def choose_dt(requested: float | None, limit: float, safety: float, key: str = "run.dt", what: str = "") -> float:
+    """Time step from the explicit stability ``limit``: ``safety*limit`` if none was
+    requested; an error naming the limit if the requested one exceeds it."""
+    if requested is None:
+        return safety * limit
+    if requested > limit:
+        raise CaseError(
+            f"{key} = {requested:g} exceeds the explicit stability limit {limit:.6g}{(' of ' + what) if what else ''}; "
+            f"set {key} <= {limit:.6g} or remove it to use {safety:g} x the limit"
+        )
+    return requested
+
+
+def available_memory_bytes() -> int:
+    """MemAvailable from /proc/meminfo (Linux), else physical memory."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    import os
+
+    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+
+
+def check_memory(nbytes: int, key: str, fix: str) -> None:
+    """Raise CaseError if ``nbytes`` does not fit in 80% of the available memory."""
+    avail = available_memory_bytes()
+    if nbytes > 0.8 * avail:
+        raise CaseError(
+            f"{key}: the state needs {nbytes / 2**30:.1f} GiB but only {avail / 2**30:.1f} GiB of memory is available; {fix}"
+        )
