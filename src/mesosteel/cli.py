@@ -1,0 +1,135 @@
+"""The ``mesosteel`` command line: a thin layer over :mod:`mesosteel.driver`.
+
+Errors a user can cause print one line (``error: ...``) and exit non-zero (2 for bad
+input); ``--debug`` shows the traceback instead.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from pathlib import Path
+
+from .errors import MesosteelError
+
+#: areas that add their own subcommands through ``register(subparsers)``
+_AREA_CLIS = ("mesosteel.thermo.cli", "mesosteel.sph.cli", "mesosteel.parallel.cli")
+
+
+def _cmd_run(args) -> int:
+    from .driver import run
+
+    s = run(args.case, out=args.out, overrides=args.set, steps=args.steps, restart=args.restart,
+            force=args.force, progress=None if not args.no_progress else False, console_log=True)
+    where = Path(s["out"])
+    xdmf = next(iter(sorted(where.glob("*.xdmf"))), None)
+    print(f"{s['model']}: {s['steps']} steps, t = {s['time']:.6g}, {s['wall_time_s']:.1f} s wall, "
+          f"{s['updates_per_s']:.3g} updates/s")
+    print(f"outputs in {where}/" + (f" (open {xdmf} in ParaView)" if xdmf else ""))
+    print(f"pictures in {where / 'previews'}/")
+    return 0
+
+
+def _cmd_cases(args) -> int:
+    from .config import cases_dir, read_toml
+
+    folder = cases_dir()
+    files = sorted(folder.glob("*.toml"))
+    if not files:
+        print(f"no cases in {folder}")
+        return 1
+    width = max(len(f.stem) for f in files)
+    for f in files:
+        d = read_toml(f)
+        print(f"{f.stem:<{width}}  {d.get('model', '?'):<14} {d.get('description', '')}")
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from .config import load_case
+    from .registry import get_model_class
+
+    cfg = load_case(args.case, args.set)
+    model = get_model_class(cfg.model)(cfg)
+    print(f"{args.case}: valid ({cfg.model}, {model.n_updates} updates/step, dt = {model.dt:.6g}, {cfg.run.steps} steps)")
+    return 0
+
+
+def _cmd_info(args) -> int:
+    path = Path(args.dir) / "summary.json"
+    if not path.is_file():
+        raise MesosteelError(f"{args.dir}: no summary.json; is it the --out DIR of a finished run?")
+    s = json.loads(path.read_text())
+    if args.json:
+        print(json.dumps(s, indent=2))
+        return 0
+    for k, v in s.items():
+        if isinstance(v, dict):
+            print(f"{k}:")
+            for kk, vv in v.items():
+                print(f"  {kk}: {vv}")
+        else:
+            print(f"{k}: {v}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    p = argparse.ArgumentParser(prog="mesosteel", description="Mesoscale simulation of steel processing.")
+    p.add_argument("--version", action="version", version=f"mesosteel {__version__}")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="run a case (default: the demo case)")
+    r.add_argument("case", nargs="?", default=None, help="case file or shipped case name (`mesosteel cases`)")
+    r.add_argument("--out", help="output directory (default outputs/<case name>)")
+    r.add_argument("--steps", type=int, help="total number of steps (overrides run.steps)")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a case key, e.g. run.steps=100")
+    r.add_argument("--restart", metavar="DIR", help="continue the run in DIR from its newest checkpoint")
+    r.add_argument("--force", action="store_true", help="replace an existing output directory")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_run)
+
+    c = sub.add_parser("cases", help="list the shipped cases")
+    c.set_defaults(func=_cmd_cases)
+
+    v = sub.add_parser("validate", help="check a case file without running it")
+    v.add_argument("case")
+    v.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    v.set_defaults(func=_cmd_validate)
+
+    i = sub.add_parser("info", help="print a finished run's summary")
+    i.add_argument("dir")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=_cmd_info)
+
+    for mod in _AREA_CLIS:
+        try:
+            m = importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name and mod.startswith(exc.name):
+                continue
+            raise
+        m.register(sub)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except MesosteelError as err:
+        if args.debug:
+            raise
+        print(f"error: {err}", file=sys.stderr)
+        return err.exit_code
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

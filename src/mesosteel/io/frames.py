@@ -1,0 +1,158 @@
+"""HDF5 files of one output time (grid fields or particles) and their XDMF time series.
+
+Grid datasets are stored transposed, shape ``(nz, ny, nx)`` (x varies fastest), which is
+the layout XDMF/VTK expect; :func:`read_frame` transposes back to ``[i, j, k]``.
+Particle files hold ``positions`` (N, 3; z = 0 in 2D) and one dataset per attribute.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..model import GridFrame, ParticleFrame
+from .atomic import atomic_write, atomic_write_text
+
+
+def frame_kind(frame) -> str:
+    return "fields" if isinstance(frame, GridFrame) else "particles"
+
+
+def write_frame(path: Path, frame: GridFrame | ParticleFrame, step: int, time: float) -> None:
+    """Write one output time atomically."""
+    with atomic_write(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["step"] = step
+            f.attrs["time"] = time
+            f.attrs["length_unit"] = frame.length_unit
+            if isinstance(frame, GridFrame):
+                f.attrs["kind"] = "fields"
+                f.attrs["spacing"] = np.asarray(frame.spacing, dtype=float)
+                origin = frame.origin or (0.0,) * len(frame.spacing)
+                f.attrs["origin"] = np.asarray(origin, dtype=float)
+                for name, arr in frame.fields.items():
+                    d = f.create_dataset(name, data=np.ascontiguousarray(np.asarray(arr).T))
+                    if name in frame.units:
+                        d.attrs["unit"] = frame.units[name]
+            else:
+                f.attrs["kind"] = "particles"
+                pos = np.asarray(frame.positions, dtype=float)
+                f.attrs["dim"] = pos.shape[1]
+                pos3 = np.zeros((pos.shape[0], 3))
+                pos3[:, : pos.shape[1]] = pos
+                f.create_dataset("positions", data=pos3)
+                for name, arr in frame.attributes.items():
+                    a = np.asarray(arr)
+                    if a.ndim == 2 and a.shape[1] < 3:
+                        a3 = np.zeros((a.shape[0], 3), dtype=a.dtype)
+                        a3[:, : a.shape[1]] = a
+                        a = a3
+                    d = f.create_dataset(name, data=a)
+                    if name in frame.units:
+                        d.attrs["unit"] = frame.units[name]
+
+
+def read_frame(path: Path) -> dict:
+    """Read an output file back: ``{"step", "time", "fields" or "positions"/"attributes"}``;
+    grid arrays indexed ``[i, j(, k)]``."""
+    out: dict = {}
+    with h5py.File(path, "r") as f:
+        out["step"] = int(f.attrs["step"])
+        out["time"] = float(f.attrs["time"])
+        if f.attrs["kind"] == "fields":
+            out["spacing"] = tuple(f.attrs["spacing"])
+            out["fields"] = {k: f[k][...].T for k in f.keys()}
+        else:
+            dim = int(f.attrs["dim"])
+            out["positions"] = f["positions"][:, :dim]
+            out["attributes"] = {k: f[k][...] for k in f.keys() if k != "positions"}
+    return out
+
+
+def _xdmf_type(arr: np.ndarray) -> tuple[str, int]:
+    if arr.dtype.kind == "f":
+        return "Float", arr.dtype.itemsize
+    if arr.dtype.kind in "iu":
+        return ("Int" if arr.dtype.kind == "i" else "UInt"), arr.dtype.itemsize
+    raise TypeError(f"cannot describe dtype {arr.dtype} in XDMF")
+
+
+def write_xdmf(path: Path, entries: list[tuple[int, float, str]]) -> None:
+    """Write the XDMF time series of the HDF5 files ``entries`` = [(step, time, relpath)].
+
+    The structure of each file is read from the file itself.
+    """
+    grids = []
+    base = path.parent
+    for step, time, rel in entries:
+        with h5py.File(base / rel, "r") as f:
+            if f.attrs["kind"] == "fields":
+                grids.append(_grid_xml(f, rel, time))
+            else:
+                grids.append(_particles_xml(f, rel, time))
+    body = "\n".join(grids)
+    text = (
+        '<?xml version="1.0" ?>\n'
+        '<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n'
+        '<Xdmf Version="3.0">\n  <Domain>\n'
+        '    <Grid Name="TimeSeries" GridType="Collection" CollectionType="Temporal">\n'
+        f"{body}\n"
+        "    </Grid>\n  </Domain>\n</Xdmf>\n"
+    )
+    atomic_write_text(path, text)
+
+
+def _attr_xml(f, name: str, rel: str, center: str, n_lead: tuple[int, ...]) -> str:
+    d = f[name]
+    typ, prec = _xdmf_type(d)
+    shape = d.shape
+    kind = "Scalar" if len(shape) == len(n_lead) else ("Vector" if shape[-1] == 3 else "Tensor")
+    dims = " ".join(str(s) for s in shape)
+    return (
+        f'        <Attribute Name="{name}" AttributeType="{kind}" Center="{center}">\n'
+        f'          <DataItem Dimensions="{dims}" NumberType="{typ}" Precision="{prec}" Format="HDF">{rel}:/{name}</DataItem>\n'
+        "        </Attribute>"
+    )
+
+
+def _grid_xml(f, rel: str, time: float) -> str:
+    spacing = list(f.attrs["spacing"])
+    origin = list(f.attrs["origin"])
+    names = [k for k in f.keys()]
+    shape = f[names[0]].shape  # (nz, ny, nx) or (ny, nx)
+    nd = len(shape)
+    # node-based CoRectMesh with one node per cell corner; fields are cell-centred
+    ndims = " ".join(str(s + 1) for s in shape)
+    rev_sp = " ".join(repr(float(s)) for s in reversed(spacing))
+    rev_or = " ".join(repr(float(o)) for o in reversed(origin))
+    topo = "3DCoRectMesh" if nd == 3 else "2DCoRectMesh"
+    geo = "ORIGIN_DXDYDZ" if nd == 3 else "ORIGIN_DXDY"
+    attrs = "\n".join(_attr_xml(f, n, rel, "Cell", shape) for n in names)
+    return (
+        f'      <Grid Name="step{int(f.attrs["step"])}" GridType="Uniform">\n'
+        f'        <Time Value="{time!r}"/>\n'
+        f'        <Topology TopologyType="{topo}" Dimensions="{ndims}"/>\n'
+        f'        <Geometry GeometryType="{geo}">\n'
+        f'          <DataItem Dimensions="{nd}" NumberType="Float" Precision="8" Format="XML">{rev_or}</DataItem>\n'
+        f'          <DataItem Dimensions="{nd}" NumberType="Float" Precision="8" Format="XML">{rev_sp}</DataItem>\n'
+        "        </Geometry>\n"
+        f"{attrs}\n"
+        "      </Grid>"
+    )
+
+
+def _particles_xml(f, rel: str, time: float) -> str:
+    n = f["positions"].shape[0]
+    names = [k for k in f.keys() if k != "positions"]
+    attrs = "\n".join(_attr_xml(f, k, rel, "Node", (n,)) for k in names)
+    return (
+        f'      <Grid Name="step{int(f.attrs["step"])}" GridType="Uniform">\n'
+        f'        <Time Value="{time!r}"/>\n'
+        f'        <Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1"/>\n'
+        '        <Geometry GeometryType="XYZ">\n'
+        f'          <DataItem Dimensions="{n} 3" NumberType="Float" Precision="8" Format="HDF">{rel}:/positions</DataItem>\n'
+        "        </Geometry>\n"
+        f"{attrs}\n"
+        "      </Grid>"
+    )

@@ -1,0 +1,121 @@
+"""Generic Allen–Cahn model (non-conserved order parameter ``phi``), explicit Euler.
+
+∂φ/∂t = −L [f'(φ) − κ∇²φ] + S,   f(φ) = W (φ − a)² (b − φ)²
+
+Dimensionless: lengths in grid length units, time in model units. With
+``source = "pfhub_bm7"`` it is PFHub benchmark 7 (manufactured solution), which verifies the
+engine's second-order spatial accuracy.
+"""
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from ..config import CaseBase, StrictModel
+from ..errors import CaseError
+from ..model import choose_dt
+from .base import GridModel
+from .grid import Grid, GridConfig
+from .initial import InitialConfig, initial_field
+from .kernels import allen_cahn_step, free_energy, interior_sum
+from .verification import BM7, bm7_exact, bm7_source
+
+
+class DoubleWellConfig(StrictModel):
+    """f(u) = height (u − a)² (b − u)²."""
+
+    height: float = Field(1.0, gt=0, description="W, energy density scale [model units]")
+    a: float = Field(0.0, description="first minimum")
+    b: float = Field(1.0, description="second minimum")
+
+
+class AllenCahnParams(StrictModel):
+    """``[model]`` of allen_cahn."""
+
+    mobility: float = Field(1.0, gt=0, description="L [1/(model time x energy density)]")
+    kappa: float = Field(1.0, gt=0, description="gradient energy coefficient κ [energy density x length²]")
+    well: DoubleWellConfig = Field(default_factory=DoubleWellConfig)
+    source: Literal["none", "pfhub_bm7"] = Field("none", description="built-in source term S")
+    bm7_C2: float = Field(BM7["C2"], description="C₂ of the BM7 manufactured solution (0.0625π for BM7a)")
+
+
+class AllenCahnCase(CaseBase):
+    """Case schema of ``model = "allen_cahn"``: sections [run], [grid], [allen_cahn], [initial]."""
+
+    model: Literal["allen_cahn"]
+    grid: GridConfig
+    allen_cahn: AllenCahnParams = Field(default_factory=AllenCahnParams)
+    initial: InitialConfig = Field(default_factory=InitialConfig)
+
+
+class AllenCahn(GridModel):
+    """Allen–Cahn on a 2D/3D grid; the field is ``phi``."""
+
+    Config = AllenCahnCase
+
+    def __init__(self, case: AllenCahnCase):
+        super().__init__(case)
+        p = case.allen_cahn
+        self.grid = g = Grid.from_config(case.grid)
+        g.check_memory(3 if p.source == "none" else 4)
+        self.p = p
+        w = p.well
+        # linear stability of forward Euler: dt · L (κ k²_max + max f'') ≤ 2, k²_max = 4 d/dx²
+        fpp_max = 2.0 * w.height * (w.b - w.a) ** 2
+        lam = p.mobility * (p.kappa * 4.0 * g.ndim / g.spacing**2 + fpp_max)
+        self.dt_limit = 2.0 / lam
+        self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety, what="allen_cahn (L, kappa, grid.spacing)")
+        if p.source == "pfhub_bm7" and (g.ndim != 2 or g.boundary["y"] != "fixed" or g.boundary["x"] != "periodic"):
+            raise CaseError("allen_cahn.source = 'pfhub_bm7' needs a 2D grid, periodic in x and fixed in y")
+        phi = g.from_interior(initial_field(g, case.initial, self.rng, kappa=p.kappa))
+        self.fields = {"phi": phi}
+        self._buf = g.zeros()
+        if p.source == "pfhub_bm7":
+            X, Y = np.meshgrid(*g.centres(), indexing="ij")
+            self._xy = (X[:, :, None], Y[:, :, None])
+            self._src = np.zeros(g.shape)
+        else:
+            self._src = np.zeros((1, 1, 1))
+
+    def advance(self, nsteps: int) -> None:
+        g, p, w = self.grid, self.p, self.p.well
+        inv_dx2 = 1.0 / g.spacing**2
+        has_src = p.source != "none"
+        for _ in range(nsteps):
+            phi = self.fields["phi"]
+            g.fill(phi)
+            if has_src:
+                self._src[...] = bm7_source(self._xy[0], self._xy[1], self.time, p.kappa, p.bm7_C2)
+            allen_cahn_step(phi, self._buf, p.mobility, p.kappa, w.height, w.a, w.b, inv_dx2, self.dt, self._src, has_src)
+            self.fields["phi"], self._buf = self._buf, phi
+            self.step += 1
+            self.time = self.step * self.dt
+        g.fill(self.fields["phi"])
+
+    # --- diagnostics --------------------------------------------------------------
+    def free_energy(self) -> float:
+        g, p, w = self.grid, self.p, self.p.well
+        phi = self.fields["phi"]
+        g.fill(phi)
+        return free_energy(phi, p.kappa, w.height, w.a, w.b, 1.0 / g.spacing**2, g.ndim) * g.cell_volume
+
+    def exact_error_l2(self) -> float:
+        """L2 = sqrt(Σ (η − η_sol)² ΔxΔy) against the BM7 solution at the current time."""
+        g = self.grid
+        X, Y = np.meshgrid(*g.centres(), indexing="ij")
+        err = g.interior(self.fields["phi"]) - bm7_exact(X, Y, self.time, self.p.kappa, self.p.bm7_C2)
+        return float(np.sqrt(np.sum(err**2) * g.cell_volume))
+
+    def diagnostics(self) -> dict[str, float]:
+        d = {"free_energy": self.free_energy(),
+             "phi_mean": interior_sum(self.fields["phi"]) / self.grid.n_cells}
+        if self.p.source == "pfhub_bm7":
+            d["l2_error"] = self.exact_error_l2()
+        return d
+
+    def summary(self) -> dict:
+        s = {"grid_shape": list(self.grid.shape[: self.grid.ndim]), "dt_limit": self.dt_limit}
+        s.update(self.diagnostics())
+        return s

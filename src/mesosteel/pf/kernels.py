@@ -1,0 +1,110 @@
+"""Numba kernels of the generic phase-field engine (second-order finite differences on the
+padded arrays of :mod:`mesosteel.pf.grid`; ghosts must be filled before each call).
+
+Double well used by both generic models: f(u) = W (u − a)² (b − u)², minima at a and b.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+from numba import prange
+
+
+@nb.njit(inline="always")
+def _dwell(u, W, a, b):
+    return W * (u - a) ** 2 * (b - u) ** 2
+
+
+@nb.njit(inline="always")
+def _dwell_d(u, W, a, b):
+    """f'(u) = 2W (u − a)(b − u)(a + b − 2u)."""
+    return 2.0 * W * (u - a) * (b - u) * (a + b - 2.0 * u)
+
+
+@nb.njit(parallel=True, cache=True)
+def allen_cahn_step(phi, out, L, kappa, W, a, b, inv_dx2, dt, src, has_src):
+    """One explicit Euler step of ∂φ/∂t = −L [f'(φ) − κ∇²φ] + S (7-point Laplacian).
+
+    ``src`` has the interior shape (nx, ny, nz) and is used when ``has_src``.
+    """
+    nx = phi.shape[0] - 2
+    ny = phi.shape[1] - 2
+    nz = phi.shape[2] - 2
+    for i in prange(1, nx + 1):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                p = phi[i, j, k]
+                lap = (phi[i - 1, j, k] + phi[i + 1, j, k] + phi[i, j - 1, k] + phi[i, j + 1, k]
+                       + phi[i, j, k - 1] + phi[i, j, k + 1] - 6.0 * p) * inv_dx2
+                rate = -L * (_dwell_d(p, W, a, b) - kappa * lap)
+                if has_src:
+                    rate += src[i - 1, j - 1, k - 1]
+                out[i, j, k] = p + dt * rate
+
+
+@nb.njit(parallel=True, cache=True)
+def cahn_hilliard_mu(c, mu, kappa, W, a, b, inv_dx2):
+    """μ = f'(c) − κ∇²c on the interior."""
+    nx = c.shape[0] - 2
+    ny = c.shape[1] - 2
+    nz = c.shape[2] - 2
+    for i in prange(1, nx + 1):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                p = c[i, j, k]
+                lap = (c[i - 1, j, k] + c[i + 1, j, k] + c[i, j - 1, k] + c[i, j + 1, k]
+                       + c[i, j, k - 1] + c[i, j, k + 1] - 6.0 * p) * inv_dx2
+                mu[i, j, k] = _dwell_d(p, W, a, b) - kappa * lap
+
+
+@nb.njit(parallel=True, cache=True)
+def cahn_hilliard_update(c, mu, M, inv_dx2, dt):
+    """c ← c + dt M ∇²μ on the interior (flux form: conserves Σc with periodic/no-flux ghosts)."""
+    nx = c.shape[0] - 2
+    ny = c.shape[1] - 2
+    nz = c.shape[2] - 2
+    for i in prange(1, nx + 1):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                m = mu[i, j, k]
+                lap = (mu[i - 1, j, k] + mu[i + 1, j, k] + mu[i, j - 1, k] + mu[i, j + 1, k]
+                       + mu[i, j, k - 1] + mu[i, j, k + 1] - 6.0 * m) * inv_dx2
+                c[i, j, k] += dt * M * lap
+
+
+@nb.njit(parallel=True, cache=True)
+def free_energy(u, kappa, W, a, b, inv_dx2, ndim):
+    """Σ_cells [f(u) + κ/2 Σ_axes ((u_{+1} − u)/dx)²] (multiply by the cell volume).
+
+    Forward face differences: each face once, the discrete energy whose variational
+    derivative is the 7-point Laplacian, so explicit gradient flow lowers it.
+    """
+    nx = u.shape[0] - 2
+    ny = u.shape[1] - 2
+    nz = u.shape[2] - 2
+    total = 0.0
+    for i in prange(1, nx + 1):
+        s = 0.0
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                p = u[i, j, k]
+                g = (u[i + 1, j, k] - p) ** 2 + (u[i, j + 1, k] - p) ** 2
+                if ndim == 3:
+                    g += (u[i, j, k + 1] - p) ** 2
+                s += _dwell(p, W, a, b) + 0.5 * kappa * g * inv_dx2
+        total += s
+    return total
+
+
+@nb.njit(parallel=True, cache=True)
+def interior_sum(u):
+    """Σ of the interior cells (row sums combined in order: deterministic)."""
+    nx = u.shape[0] - 2
+    rows = np.zeros(nx)
+    for i in prange(1, nx + 1):
+        s = 0.0
+        for j in range(1, u.shape[1] - 1):
+            for k in range(1, u.shape[2] - 1):
+                s += u[i, j, k]
+        rows[i - 1] = s
+    return rows.sum()
