@@ -20,7 +20,7 @@ __version__ = "0.1.0"
 __all__ = ["run", "load_case", "__version__"]
 
 
-def run(case, out=None, overrides=None, **kwargs):
+def run(case=None, out=None, overrides=None, **kwargs):
     """Run a case (path, shipped case name, or dict) and write its outputs to ``out``.
 
     Same as ``mesosteel run CASE --out OUT --set k=v ...``. Returns the summary dict.

@@ -106,7 +106,7 @@ def write_xdmf(path: Path, entries: list[tuple[int, float, str]]) -> None:
 def _attr_xml(f, name: str, rel: str, center: str, n_lead: tuple[int, ...]) -> str:
     d = f[name]
     typ, prec = _xdmf_type(d)
-    shape = d.shape
+    shape = d.shape if len(d.shape) >= len(n_lead) else tuple(n_lead)
     kind = "Scalar" if len(shape) == len(n_lead) else ("Vector" if shape[-1] == 3 else "Tensor")
     dims = " ".join(str(s) for s in shape)
     return (
@@ -121,21 +121,23 @@ def _grid_xml(f, rel: str, time: float) -> str:
     origin = list(f.attrs["origin"])
     names = [k for k in f.keys()]
     shape = f[names[0]].shape  # (nz, ny, nx) or (ny, nx)
-    nd = len(shape)
-    # node-based CoRectMesh with one node per cell corner; fields are cell-centred
-    ndims = " ".join(str(s + 1) for s in shape)
+    if len(shape) == 2:
+        # a 2D grid is written as a 3D grid one cell thick: readers (VTK, ParaView) then
+        # keep x and y as they are (they place a 2DCoRectMesh in the y-z plane)
+        shape = (1,) + tuple(shape)
+        spacing = spacing + [spacing[0]]
+        origin = origin + [0.0]
+    ndims = " ".join(str(s + 1) for s in shape)  # one node per cell corner; fields are cell data
     rev_sp = " ".join(repr(float(s)) for s in reversed(spacing))
     rev_or = " ".join(repr(float(o)) for o in reversed(origin))
-    topo = "3DCoRectMesh" if nd == 3 else "2DCoRectMesh"
-    geo = "ORIGIN_DXDYDZ" if nd == 3 else "ORIGIN_DXDY"
     attrs = "\n".join(_attr_xml(f, n, rel, "Cell", shape) for n in names)
     return (
         f'      <Grid Name="step{int(f.attrs["step"])}" GridType="Uniform">\n'
         f'        <Time Value="{time!r}"/>\n'
-        f'        <Topology TopologyType="{topo}" Dimensions="{ndims}"/>\n'
-        f'        <Geometry GeometryType="{geo}">\n'
-        f'          <DataItem Dimensions="{nd}" NumberType="Float" Precision="8" Format="XML">{rev_or}</DataItem>\n'
-        f'          <DataItem Dimensions="{nd}" NumberType="Float" Precision="8" Format="XML">{rev_sp}</DataItem>\n'
+        f'        <Topology TopologyType="3DCoRectMesh" Dimensions="{ndims}"/>\n'
+        '        <Geometry GeometryType="ORIGIN_DXDYDZ">\n'
+        f'          <DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">{rev_or}</DataItem>\n'
+        f'          <DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">{rev_sp}</DataItem>\n'
         "        </Geometry>\n"
         f"{attrs}\n"
         "      </Grid>"

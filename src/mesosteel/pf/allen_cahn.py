@@ -73,8 +73,8 @@ class AllenCahn(GridModel):
         self.fields = {"phi": phi}
         self._buf = g.zeros()
         if p.source == "pfhub_bm7":
-            X, Y = np.meshgrid(*g.centres(), indexing="ij")
-            self._xy = (X[:, :, None], Y[:, :, None])
+            x, y = g.centres()
+            self._xy = (x[:, None, None], y[None, :, None])  # α depends on x only: broadcast
             self._src = np.zeros(g.shape)
         else:
             self._src = np.zeros((1, 1, 1))

@@ -35,3 +35,39 @@ def bm7_source(x, y, t, kappa, C2=BM7["C2"]):
     sech2 = 1.0 / np.cosh(xi) ** 2
     sk = np.sqrt(kappa)
     return sech2 / (4.0 * sk) * (-2.0 * sk * np.tanh(xi) * ax**2 + np.sqrt(2.0) * (at - kappa * axx))
+
+
+def bm7_case(nx: int, dt: float | None = None, kappa: float = 4e-4, t_end: float = 8.0) -> dict:
+    """The BM7a case dict on an nx × nx/2 grid over [0,1]×[0,0.5], run to ``t_end``."""
+    steps = None
+    run = {"output_every": 10**9}
+    if dt is not None:
+        steps = int(round(t_end / dt))
+        run.update(dt=t_end / steps, steps=steps)
+    return {
+        "model": "allen_cahn", "name": f"pfhub_bm7a_{nx}",
+        "description": "PFHub BM7a, Allen-Cahn manufactured solution",
+        "run": run,
+        "grid": {"shape": [nx, nx // 2], "spacing": 1.0 / nx, "boundary": {"x": "periodic", "y": "fixed"},
+                 "fixed_values": {"y": [1.0, 0.0]}},
+        "allen_cahn": {"mobility": 1.0, "kappa": kappa, "well": {"height": 1.0, "a": 0.0, "b": 1.0},
+                       "source": "pfhub_bm7"},
+        "initial": {"type": "pfhub_bm7"},
+    }
+
+
+def bm7_error(nx: int, dt: float, t_end: float = 8.0) -> float:
+    """L2 error at ``t_end`` of BM7a on an nx × nx/2 grid with time step ≈ dt."""
+    from ..config import load_case
+    from .allen_cahn import AllenCahn
+
+    cfg = load_case(bm7_case(nx, dt, t_end=t_end))
+    m = AllenCahn(cfg)
+    m.advance(cfg.run.steps)
+    return m.exact_error_l2()
+
+
+def observed_order(sizes, errors) -> float:
+    """Least-squares slope p of log E = −p log N + b (N cells per side)."""
+    p = np.polyfit(np.log(np.asarray(sizes, float)), np.log(np.asarray(errors, float)), 1)[0]
+    return float(-p)
