@@ -76,7 +76,7 @@ def test_bm1_free_energy_decreases_and_mass_is_conserved():
     mass0 = m.fields["c"][1:-1, 1:-1, 1:-1].sum()
     energies = [m.free_energy()]
     for _ in range(30):
-        m.advance(100)
+        m.advance(400)
         energies.append(m.free_energy())
     assert np.all(np.diff(energies) < 0), "free energy must decrease monotonically"
     assert energies[-1] < 0.8 * energies[0]  # the decomposition actually happened
