@@ -21,25 +21,40 @@ def _dwell_d(u, W, a, b):
     return 2.0 * W * (u - a) * (b - u) * (a + b - 2.0 * u)
 
 
+@nb.njit(inline="always")
+def _lap_row(xm, xp, ym, yp, c, k, inv_dx2):
+    return (xm[k] + xp[k] + ym[k] + yp[k] + c[k - 1] + c[k + 1] - 6.0 * c[k]) * inv_dx2
+
+
 @nb.njit(parallel=True, cache=True)
 def allen_cahn_step(phi, out, L, kappa, W, a, b, inv_dx2, dt, src, has_src):
     """One explicit Euler step of ∂φ/∂t = −L [f'(φ) − κ∇²φ] + S (7-point Laplacian).
 
-    ``src`` has the interior shape (nx, ny, nz) and is used when ``has_src``.
+    ``src`` has the interior shape (nx, ny, nz) and is used when ``has_src``. The inner
+    loop runs over contiguous 1D rows (views), which lets LLVM vectorise it.
     """
     nx = phi.shape[0] - 2
     ny = phi.shape[1] - 2
     nz = phi.shape[2] - 2
     for i in prange(1, nx + 1):
         for j in range(1, ny + 1):
-            for k in range(1, nz + 1):
-                p = phi[i, j, k]
-                lap = (phi[i - 1, j, k] + phi[i + 1, j, k] + phi[i, j - 1, k] + phi[i, j + 1, k]
-                       + phi[i, j, k - 1] + phi[i, j, k + 1] - 6.0 * p) * inv_dx2
-                rate = -L * (_dwell_d(p, W, a, b) - kappa * lap)
-                if has_src:
-                    rate += src[i - 1, j - 1, k - 1]
-                out[i, j, k] = p + dt * rate
+            c = phi[i, j]
+            xm = phi[i - 1, j]
+            xp = phi[i + 1, j]
+            ym = phi[i, j - 1]
+            yp = phi[i, j + 1]
+            o = out[i, j]
+            if has_src:
+                s = src[i - 1, j - 1]
+                for k in range(1, nz + 1):
+                    p = c[k]
+                    lap = _lap_row(xm, xp, ym, yp, c, k, inv_dx2)
+                    o[k] = p + dt * (-L * (_dwell_d(p, W, a, b) - kappa * lap) + s[k - 1])
+            else:
+                for k in range(1, nz + 1):
+                    p = c[k]
+                    lap = _lap_row(xm, xp, ym, yp, c, k, inv_dx2)
+                    o[k] = p + dt * (-L * (_dwell_d(p, W, a, b) - kappa * lap))
 
 
 @nb.njit(parallel=True, cache=True)
@@ -50,11 +65,14 @@ def cahn_hilliard_mu(c, mu, kappa, W, a, b, inv_dx2):
     nz = c.shape[2] - 2
     for i in prange(1, nx + 1):
         for j in range(1, ny + 1):
+            cc = c[i, j]
+            xm = c[i - 1, j]
+            xp = c[i + 1, j]
+            ym = c[i, j - 1]
+            yp = c[i, j + 1]
+            m = mu[i, j]
             for k in range(1, nz + 1):
-                p = c[i, j, k]
-                lap = (c[i - 1, j, k] + c[i + 1, j, k] + c[i, j - 1, k] + c[i, j + 1, k]
-                       + c[i, j, k - 1] + c[i, j, k + 1] - 6.0 * p) * inv_dx2
-                mu[i, j, k] = _dwell_d(p, W, a, b) - kappa * lap
+                m[k] = _dwell_d(cc[k], W, a, b) - kappa * _lap_row(xm, xp, ym, yp, cc, k, inv_dx2)
 
 
 @nb.njit(parallel=True, cache=True)
@@ -63,13 +81,17 @@ def cahn_hilliard_update(c, mu, M, inv_dx2, dt):
     nx = c.shape[0] - 2
     ny = c.shape[1] - 2
     nz = c.shape[2] - 2
+    f = dt * M
     for i in prange(1, nx + 1):
         for j in range(1, ny + 1):
+            m = mu[i, j]
+            xm = mu[i - 1, j]
+            xp = mu[i + 1, j]
+            ym = mu[i, j - 1]
+            yp = mu[i, j + 1]
+            cc = c[i, j]
             for k in range(1, nz + 1):
-                m = mu[i, j, k]
-                lap = (mu[i - 1, j, k] + mu[i + 1, j, k] + mu[i, j - 1, k] + mu[i, j + 1, k]
-                       + mu[i, j, k - 1] + mu[i, j, k + 1] - 6.0 * m) * inv_dx2
-                c[i, j, k] += dt * M * lap
+                cc[k] += f * _lap_row(xm, xp, ym, yp, m, k, inv_dx2)
 
 
 @nb.njit(parallel=True, cache=True)
