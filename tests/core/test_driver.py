@@ -135,3 +135,17 @@ def test_cli_cases_and_info(tmp_path, small_ch):
     mesosteel.run(small_ch, out=out, progress=False)
     p = subprocess.run([sys.executable, "-m", "mesosteel.cli", "info", str(out)], capture_output=True, text=True)
     assert p.returncode == 0 and "steps: 60" in p.stdout
+
+
+def test_outputs_are_readable_by_others(tmp_path, small_ch):
+    """Atomic writes go through mkstemp (mode 0600); the final files follow the umask."""
+    import stat
+
+    out = tmp_path / "run"
+    old = os.umask(0o022)
+    try:
+        mesosteel.run(small_ch, out=out, progress=False)
+    finally:
+        os.umask(old)
+    for f in (out / "summary.json", out / "fields.xdmf", next((out / "fields").glob("*.h5"))):
+        assert stat.S_IMODE(f.stat().st_mode) == 0o644
