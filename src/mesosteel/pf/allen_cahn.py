@@ -16,7 +16,7 @@ from pydantic import Field
 from ..config import CaseBase, StrictModel
 from ..errors import CaseError
 from ..model import choose_dt
-from .base import GridModel
+from .base import GridModel, kernel_threads
 from .grid import Grid, GridConfig
 from .initial import InitialConfig, initial_field
 from .kernels import allen_cahn_step, free_energy, interior_sum
@@ -80,6 +80,10 @@ class AllenCahn(GridModel):
             self._src = np.zeros((1, 1, 1))
 
     def advance(self, nsteps: int) -> None:
+        with kernel_threads(self.grid.n_cells):
+            self._advance(nsteps)
+
+    def _advance(self, nsteps: int) -> None:
         g, p, w = self.grid, self.p, self.p.well
         inv_dx2 = 1.0 / g.spacing**2
         has_src = p.source != "none"

@@ -1,11 +1,31 @@
 """Shared plumbing of grid models: padded fields ↔ frames, checkpoints and checks."""
 from __future__ import annotations
 
+import contextlib
+
+import numba
 import numpy as np
 
 from ..errors import ModelRangeError
 from ..model import GridFrame, Model
 from .grid import Grid
+
+
+#: below this many cells a kernel runs on one thread: a parallel launch costs more than it
+#: saves (measured on the 2-core VM: 200x200 Cahn-Hilliard ran 15x faster on one thread
+#: than on two while the machine was loaded; see docs/performance.md)
+PARALLEL_MIN_CELLS = 1 << 17
+
+
+@contextlib.contextmanager
+def kernel_threads(n_cells: int):
+    """Run the enclosed Numba kernels on all threads, or on one for small grids."""
+    old = numba.get_num_threads()
+    numba.set_num_threads(old if n_cells >= PARALLEL_MIN_CELLS else 1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(old)
 
 
 class GridModel(Model):

@@ -16,7 +16,7 @@ from pydantic import Field
 from ..config import CaseBase, StrictModel
 from ..model import choose_dt
 from .allen_cahn import DoubleWellConfig
-from .base import GridModel
+from .base import GridModel, kernel_threads
 from .grid import Grid, GridConfig, require_bc
 from .initial import InitialConfig, initial_field
 from .kernels import cahn_hilliard_mu, cahn_hilliard_update, free_energy, interior_sum
@@ -64,13 +64,14 @@ class CahnHilliard(GridModel):
         g, p, w = self.grid, self.p, self.p.well
         inv_dx2 = 1.0 / g.spacing**2
         c, mu = self.fields["c"], self.fields["mu"]
-        for _ in range(nsteps):
-            g.fill(c)
-            cahn_hilliard_mu(c, mu, p.kappa, w.height, w.a, w.b, inv_dx2)
-            g.fill(mu)
-            cahn_hilliard_update(c, mu, p.mobility, inv_dx2, self.dt)
-            self.step += 1
-            self.time = self.step * self.dt
+        with kernel_threads(g.n_cells):
+            for _ in range(nsteps):
+                g.fill(c)
+                cahn_hilliard_mu(c, mu, p.kappa, w.height, w.a, w.b, inv_dx2)
+                g.fill(mu)
+                cahn_hilliard_update(c, mu, p.mobility, inv_dx2, self.dt)
+                self.step += 1
+                self.time = self.step * self.dt
         g.fill(c)
 
     def free_energy(self) -> float:
