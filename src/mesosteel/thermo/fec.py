@@ -360,6 +360,22 @@ class FeC:
             out[i] = math.exp(brentq(f, zl, zh, xtol=_XTOL, rtol=1e-15)) if fl * fh < 0 else math.nan
         return _scalar_or_array(out, Ta.shape)
 
+    def t0_temperature(self, x: ArrayLike, stored_energy: float = 0.0,
+                       T_low: float = 300.0, T_high: float | None = None):
+        """T0 (or T0′) temperature [K] of composition x: G_BCC(x, T) + stored_energy = G_FCC(x, T).
+
+        Searched in [T_low, T_high] (default up to the pure-Fe A3); NaN if no crossing.
+        """
+        if T_high is None:
+            T_high = self.pure_fe_transition()
+        xa = np.asarray(x, float)
+        out = np.empty(xa.size)
+        for i, xi in enumerate(xa.ravel()):
+            f = lambda t: K.delta_g(self.bcc, self.fcc, xi, t) + stored_energy
+            fl, fh = f(T_low), f(T_high)
+            out[i] = brentq(f, T_low, T_high, xtol=1e-10, rtol=1e-15) if fl * fh < 0 else math.nan
+        return _scalar_or_array(out, xa.shape)
+
     def nucleation_driving_force(self, x: ArrayLike, T: ArrayLike):
         """Parallel-tangent driving force for nucleating ferrite in austenite of composition x.
 
