@@ -209,3 +209,17 @@ def test_data_file_cites_its_sources(db):
     assert "Calphad 15 (1991) 317" in db.references["SGTE1991"]
     assert db.R == 8.3145
     assert not math.isnan(db.gibbs("LIQUID", 0.2, 1500.0))
+
+
+def test_nucleation_kernel_callable_inside_njit(db):
+    @njit
+    def f(Pa, Pg, x, T):
+        return K.nucleation_driving_force_m(Pa, Pg, x, T)
+
+    d, xn = f(db.bcc, db.fcc, 0.0211, 673.15)
+    d_api, xn_api = db.nucleation_driving_force(0.0211, 673.15)
+    assert d == d_api and xn == xn_api
+    # parallel tangents: equal dG/dx of alpha at x_n and gamma at x
+    mfa, mca = db.chemical_potentials("BCC_A2", xn, 673.15)
+    mfg, mcg = db.chemical_potentials("FCC_A1", 0.0211, 673.15)
+    assert (mca - mfa) == pytest.approx(mcg - mfg, abs=1e-6)

@@ -382,24 +382,14 @@ class FeC:
         The nucleus composition x_n has dG_α/dx(x_n) = dG_γ/dx(x); the driving force is the
         distance of G_α(x_n) below the tangent to G_γ at x, ΔG_m = μ_Fe^α(x_n) − μ_Fe^γ(x)
         (per mole of atoms; also equals G_α(x_n) − G_γ(x) − (x_n − x)·dG_γ/dx).
+        Numba kernel: :func:`mesosteel.thermo.kernels.nucleation_driving_force_m`.
 
         Returns
         -------
         (dG_m [J/mol], x_n)
         """
-        xa, Ta = np.broadcast_arrays(np.asarray(x, float), np.asarray(T, float))
-        dg = np.empty(xa.size)
-        xn = np.empty(xa.size)
-        for i, (x0, t) in enumerate(zip(xa.ravel(), Ta.ravel())):
-            g, mfe, mc, _ = K.g_mu_d2(self.fcc, x0, t)
-            slope = mc - mfe
-
-            def f(z):
-                _, a1, a2, _ = K.g_mu_d2(self.bcc, math.exp(z), t)
-                return (a2 - a1) - slope
-
-            zl, zh = math.log(1e-300), math.log(0.75 * (1 - 1e-9))
-            z = brentq(f, zl, zh, xtol=_XTOL, rtol=1e-15)
-            xn[i] = math.exp(z)
-            dg[i] = K.mu_fe(self.bcc, xn[i], t) - mfe
-        return _scalar_or_array(dg, xa.shape), _scalar_or_array(xn, xa.shape)
+        name, xf, Tf, shape = self._prepare("FCC_A1", x, T)
+        dg = np.empty(xf.size)
+        xn = np.empty(xf.size)
+        K._nucleation_arrays(self.bcc, self.fcc, xf, Tf, dg, xn)
+        return _scalar_or_array(dg, shape), _scalar_or_array(xn, shape)

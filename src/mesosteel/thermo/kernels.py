@@ -330,52 +330,70 @@ def _eval_stoich(P, T, out):
         out[i] = g_stoichiometric(P, T[i])
 
 
+@njit(parallel=True, **_JIT)
+def _nucleation_arrays(Pa, Pg, x, T, dg, xn):
+    for i in prange(x.shape[0]):
+        d, n = nucleation_driving_force_m(Pa, Pg, x[i], T[i])
+        dg[i] = d
+        xn[i] = n
+
+
 # ------------------------------------------------------------------ solvers
 @njit(**_JIT)
-def x_from_mu_c(P, muc, T):
-    """Mole fraction x with μ_C(x, T) = muc in a convex solution phase (Newton in ln y,
-    safeguarded by bisection). Returns NaN if no such x exists in the phase's range."""
+def _solve_x(P, target, T, mode):
+    """x in a convex solution phase with μ_C = target (mode 0) or dG_m/dx = μ_C − μ_Fe =
+    target (mode 1). Newton in z = ln y, safeguarded by bisection on [−745, 0)."""
     model = int(P[I_MODEL])
     a = P[I_A]
     b = P[I_B]
-    ymax = 1.0
-    lo = -745.0          # ln y bounds; exp(-745) is the smallest positive double
-    hi = math.log(ymax) - 1e-15
+    lo = -745.0          # exp(-745) is the smallest positive double
+    hi = -1e-15
     g0, g1, l0, l1, l2 = _tvals(P, T)
-    # residual r(z) = μ_C(y=e^z) − muc, increasing in z for a convex phase
-    z = 0.5 * (lo + hi)
-    # ideal-dilute first guess: μ_C ≈ (g1 − g0)/b + RT ln y (interstitial)
     RT = P[I_R] * T
-    guess = (muc - (g1 - g0) / b) / RT if model == 0 else (muc - g1) / RT
-    if lo < guess < hi:
-        z = guess
+    # ideal-dilute first guess: μ_C ≈ (g1 − g0)/b + RT ln y (interstitial), g1 + RT ln x (liquid)
+    guess = (target - (g1 - g0) / b) / RT if model == 0 else (target - g1) / RT
+    z = guess if lo < guess < hi else 0.5 * (lo + hi)
     for _ in range(200):
         y = math.exp(z)
         x = _x_of_y(model, a, b, y)
         g, mfe, mc, d2 = g_mu_d2(P, x, T)
-        r = mc - muc
+        r = (mc - target) if mode == 0 else (mc - mfe - target)
         if r > 0.0:
             hi = z
         else:
             lo = z
-        # dμ_C/dz = dμ_C/dx · dx/dy · y
-        if model == 1:
-            dxdy = 1.0
+        dxdy = 1.0 if model == 1 else a * b / ((a + b * y) ** 2)
+        # dμ_C/dx = (1−x) G″, d(dG/dx)/dx = G″; times dx/dz = dx/dy · y
+        drdz = ((1.0 - x) * d2 if mode == 0 else d2) * dxdy * y
+        if drdz > 0.0:
+            znew = z - r / drdz
         else:
-            dxdy = a * b / ((a + b * y) ** 2)
-        drdz = (1.0 - x) * d2 * dxdy * y
-        step = r / drdz if drdz > 0.0 else 0.0
-        znew = z - step
-        if not (lo < znew < hi) or drdz <= 0.0:
             znew = 0.5 * (lo + hi)
-        if abs(znew - z) < 1e-15 * max(1.0, abs(z)):
+        if not (lo < znew < hi):
+            znew = 0.5 * (lo + hi)
+        if abs(znew - z) < 1e-15 * max(1.0, abs(z)) or hi - lo < 1e-15:
             z = znew
             break
         z = znew
-        if hi - lo < 1e-15:
-            break
-    x = _x_of_y(model, a, b, math.exp(z))
-    return x
+    return _x_of_y(model, a, b, math.exp(z))
+
+
+@njit(**_JIT)
+def x_from_mu_c(P, muc, T):
+    """Mole fraction x with μ_C(x, T) = muc [J/mol] in a convex solution phase."""
+    return _solve_x(P, muc, T, 0)
+
+
+@njit(**_JIT)
+def nucleation_driving_force_m(Pa, Pg, x, T):
+    """Parallel-tangent nucleation driving force of α in γ of composition x.
+
+    Returns (ΔG_m [J per mole of atoms], x_n): x_n has dG_α/dx = dG_γ/dx(x) and
+    ΔG_m = μ_Fe^α(x_n) − μ_Fe^γ(x).
+    """
+    g, mfe, mc, d2 = g_mu_d2(Pg, x, T)
+    xn = _solve_x(Pa, mc - mfe, T, 1)
+    return g_mu_d2(Pa, xn, T)[1] - mfe, xn
 
 
 @njit(**_JIT)
