@@ -16,9 +16,11 @@ Packed layout of a phase vector ``P`` (indices are module constants):
 ``P[6:10]`` TC(Fe:Va), TC(Fe:C) [K], BMAGN(Fe:Va), BMAGN(Fe:C) [Bohr magnetons]
 ``P[10]``   number of Redlich–Kister terms
 ``P[11]``   number of temperature ranges (≤ NR_MAX); ``P[12:16]`` their upper limits [K]
-``P[16:]``  coefficient blocks, each NR_MAX×10: G_Fe:Va (or G_Fe, or G), G_Fe:C (or G_C),
+``P[16:216]`` coefficient blocks, each NR_MAX×10: G_Fe:Va (or G_Fe, or G), G_Fe:C (or G_C),
             L0, L1, L2 — coefficients of the basis
             1, T, T lnT, T², T³, T⁷, 1/T, 1/T², 1/T³, 1/T⁹ (J/mol of formula units)
+``P[216:]`` derived constants: 1/a, 1/b, Hillert–Jarl 1/A, 79/(140p), (474/497)(1/p − 1),
+            ln(1 + β) of Fe:Va
 ==========  ===========================================================================
 """
 from __future__ import annotations
@@ -41,7 +43,10 @@ I_TCVA, I_TCC, I_BVA, I_BC, I_NL, I_NR, I_BP = 6, 7, 8, 9, 10, 11, 12
 I_COEF = I_BP + NR_MAX
 BLOCK = NR_MAX * NTERM
 NBLOCK = 2 + NL_MAX
-PACKED_SIZE = I_COEF + NBLOCK * BLOCK
+I_INVA = I_COEF + NBLOCK * BLOCK   # derived constants (pack_phase computes them)
+I_INVB, I_MINVA, I_MC1, I_MC2 = I_INVA + 1, I_INVA + 2, I_INVA + 3, I_INVA + 4
+I_LB0 = I_INVA + 5  # ln(1 + beta) of the Fe:Va end member (after the afm division)
+PACKED_SIZE = I_INVA + 6
 
 DEFAULT_FILE = "FeC_Gustafson1985.toml"
 
@@ -177,6 +182,14 @@ def pack_phase(params: dict[str, Any], name: str) -> np.ndarray:
         P[I_BVA], P[I_BC] = ph["BMAGN"]
     else:
         P[I_P], P[I_AFM] = 1.0, 1.0
+    P[I_INVA] = 1.0 / P[I_A] if P[I_A] != 0 else 0.0
+    P[I_INVB] = 1.0 / P[I_B] if P[I_B] != 0 else 0.0
+    p = P[I_P]
+    P[I_MINVA] = 1.0 / (518.0 / 1125.0 + (11692.0 / 15975.0) * (1.0 / p - 1.0))
+    P[I_MC1] = 79.0 / (140.0 * p)
+    P[I_MC2] = (474.0 / 497.0) * (1.0 / p - 1.0)
+    b0 = P[I_BVA] if P[I_BVA] > 0 else P[I_BVA] / P[I_AFM]
+    P[I_LB0] = np.log1p(b0)
     P[I_NL] = len(ph["L"])
     P[I_NR] = len(bps)
     P[I_BP:I_BP + len(bps)] = bps

@@ -29,8 +29,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .database import (BLOCK, I_A, I_AFM, I_B, I_BC, I_BP, I_BVA, I_COEF, I_MODEL, I_NL,
-                       I_NR, I_P, I_R, I_TCC, I_TCVA, NL_MAX, NTERM)
+from .database import (BLOCK, I_A, I_AFM, I_B, I_BC, I_BP, I_BVA, I_COEF, I_INVA, I_INVB, I_LB0,
+                       I_MC1, I_MC2, I_MINVA, I_MODEL, I_NL, I_NR, I_P, I_R, I_TCC, I_TCVA,
+                       NTERM)
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
@@ -74,27 +75,35 @@ def _tvals(P, T):
 
 # ------------------------------------------------------------------ magnetic term
 @njit(**_JIT)
-def _hj_g(tau, p):
-    """Hillert–Jarl/Inden g(τ) with its first two derivatives."""
-    A = 518.0 / 1125.0 + (11692.0 / 15975.0) * (1.0 / p - 1.0)
+def _hj_g_c(tau, iA, c1, c2):
+    """Hillert–Jarl/Inden g(τ) and its first two derivatives; iA = 1/A, c1 = 79/(140p),
+    c2 = (474/497)(1/p − 1) (Hillert & Jarl 1978)."""
     if tau < 1.0:
-        c1 = 79.0 / (140.0 * p)
-        c2 = (474.0 / 497.0) * (1.0 / p - 1.0)
         t3 = tau * tau * tau
         t9 = t3 * t3 * t3
         t15 = t9 * t3 * t3
-        g = 1.0 - (c1 / tau + c2 * (t3 / 6.0 + t9 / 135.0 + t15 / 600.0)) / A
-        dg = -(-c1 / (tau * tau) + c2 * (t3 / 2.0 + t9 / 15.0 + t15 / 40.0) / tau) / A
-        d2g = -(2.0 * c1 / (tau * tau * tau)
-                + c2 * (t3 + 8.0 * t9 / 15.0 + 14.0 * t15 / 40.0) / (tau * tau)) / A
+        it = 1.0 / tau
+        g = 1.0 - (c1 * it + c2 * (t3 / 6.0 + t9 / 135.0 + t15 / 600.0)) * iA
+        dg = -(-c1 * it * it + c2 * (t3 / 2.0 + t9 / 15.0 + t15 / 40.0) * it) * iA
+        d2g = -(2.0 * c1 * it * it * it
+                + c2 * (t3 + 8.0 * t9 / 15.0 + 14.0 * t15 / 40.0) * it * it) * iA
     else:
-        i5 = tau ** -5
+        it = 1.0 / tau
+        i2 = it * it
+        i5 = i2 * i2 * it
         i15 = i5 * i5 * i5
         i25 = i15 * i5 * i5
-        g = -(i5 / 10.0 + i15 / 315.0 + i25 / 1500.0) / A
-        dg = (i5 / 2.0 + i15 / 21.0 + i25 / 60.0) / (A * tau)
-        d2g = -(3.0 * i5 + 16.0 * i15 / 21.0 + 26.0 * i25 / 60.0) / (A * tau * tau)
+        g = -(i5 / 10.0 + i15 / 315.0 + i25 / 1500.0) * iA
+        dg = (i5 / 2.0 + i15 / 21.0 + i25 / 60.0) * iA * it
+        d2g = -(3.0 * i5 + 16.0 * i15 / 21.0 + 26.0 * i25 / 60.0) * iA * i2
     return g, dg, d2g
+
+
+@njit(**_JIT)
+def _hj_g(tau, p):
+    """Hillert–Jarl/Inden g(τ) with its first two derivatives, structure factor p."""
+    A = 518.0 / 1125.0 + (11692.0 / 15975.0) * (1.0 / p - 1.0)
+    return _hj_g_c(tau, 1.0 / A, 79.0 / (140.0 * p), (474.0 / 497.0) * (1.0 / p - 1.0))
 
 
 @njit(**_JIT)
@@ -115,12 +124,14 @@ def _magnetic(P, y, T):
         dbr /= afm
     RT = P[I_R] * T
     tau = T / tcr
+    if dtcr == 0.0 and dbr == 0.0:  # composition-independent T_C and beta
+        return RT * P[I_LB0] * _hj_g_c(tau, P[I_MINVA], P[I_MC1], P[I_MC2])[0], 0.0, 0.0
+    lb = math.log1p(br)
     dtau = -tau * dtcr / tcr
     d2tau = 2.0 * tau * dtcr * dtcr / (tcr * tcr)
-    lb = math.log1p(br)
     dlb = dbr / (1.0 + br)
     d2lb = -dlb * dlb
-    g, dg, d2g = _hj_g(tau, P[I_P])
+    g, dg, d2g = _hj_g_c(tau, P[I_MINVA], P[I_MC1], P[I_MC2])
     m = RT * lb * g
     dm = RT * (dlb * g + lb * dg * dtau)
     d2m = RT * (d2lb * g + 2.0 * dlb * dg * dtau + lb * (d2g * dtau * dtau + dg * d2tau))
@@ -137,13 +148,15 @@ def _gf(bRT, g0, g1, l0, l1, l2, y):
     S = l0 + s * (l1 + s * l2)
     dS = l1 + 2.0 * s * l2
     d2S = 2.0 * l2
+    ly = math.log(y)
+    lyv = math.log(yv)
     ent = 0.0
     if y > 0.0:
-        ent += y * math.log(y)
+        ent += y * ly
     if yv > 0.0:
-        ent += yv * math.log(yv)
+        ent += yv * lyv
     gf = yv * g0 + y * g1 + bRT * ent + q * S
-    dgf = g1 - g0 + bRT * (math.log(y) - math.log(yv)) - s * S + 2.0 * q * dS
+    dgf = g1 - g0 + bRT * (ly - lyv) - s * S + 2.0 * q * dS
     d2gf = bRT * (1.0 / y + 1.0 / yv) - 2.0 * S - 4.0 * s * dS + 4.0 * q * d2S
     return gf, dgf, d2gf
 
