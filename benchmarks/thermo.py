@@ -82,40 +82,64 @@ def main() -> None:
     _all_props_fixed_T(Qa, db.bcc, Qg, db.fcc, x[:10], out[:, :10])
     t_fix = best_of(lambda: _all_props_fixed_T(Qa, db.bcc, Qg, db.fcc, x, out), args.repeats)
 
-    # pycalphad: G of both phases on a subset (it has no per-point mu or d2G in calculate)
+    # pycalphad: G of both phases at the same kind of (x, T) pairs. calculate has no
+    # per-point mu or d2G, so it does less work per point than the Numba kernels above.
     from pycalphad import Database, Model, calculate
 
     dbf = Database(str(TDB))
     comps = ["FE", "C", "VA"]
     models = {p: Model(dbf, comps, p) for p in ("BCC_A2", "FCC_A1")}
     m = args.n_pycalphad
-    nT = 20
-    xs = x[: m // nT]
-    Ts = np.linspace(600.0, 1200.0, nT)  # calculate takes the outer product T × points
+    xs, Ts = x[:m], T[:m]
+    sites = {"BCC_A2": (1.0, 3.0), "FCC_A1": (1.0, 1.0)}
+    pts = {}
+    for p, (a, b) in sites.items():
+        y = a * xs / (b * (1.0 - xs))
+        pts[p] = np.column_stack([np.ones_like(y), y, 1.0 - y])
 
-    def pyc():
-        for p, (a, b) in (("BCC_A2", (1.0, 3.0)), ("FCC_A1", (1.0, 1.0))):
-            y = a * xs / (b * (1.0 - xs))
-            pts = np.column_stack([np.ones_like(y), y, 1.0 - y])
-            calculate(dbf, comps, p, T=Ts, P=101325.0, N=1, points=pts, model=models)
+    def pyc_paired():  # one vectorised call per phase, (T_i, point_i) paired
+        res = []
+        for p in sites:
+            r = calculate(dbf, comps, p, T=Ts, P=np.full(m, 101325.0), N=np.ones(m),
+                          broadcast=False, points=pts[p], model=models)
+            res.append(r.GM.values)
+        return res
 
-    pyc()  # build the callables once
-    t_pyc = best_of(pyc, args.repeats)
-    n_pyc = len(xs) * nT
+    g_pyc = pyc_paired()  # builds the callables
+    t_pyc = best_of(pyc_paired, args.repeats)
+    dev = max(np.max(np.abs(g_pyc[0] - out_check(db, "BCC_A2", xs, Ts))),
+              np.max(np.abs(g_pyc[1] - out_check(db, "FCC_A1", xs, Ts))))
 
-    rate_nb = args.n / t_nb          # (x, T) points / s, all 6 quantities
+    ncall = 50
+
+    def pyc_per_call():  # what a per-cell caller would pay
+        for i in range(ncall):
+            for p in sites:
+                calculate(dbf, comps, p, T=Ts[i], P=101325.0, N=1, points=pts[p][i:i + 1],
+                          model=models)
+
+    t_call = best_of(pyc_per_call, 1)
+
+    rate_nb = args.n / t_nb          # (x, T) points / s: G, mu_C, d2G of both phases
     rate_fix = args.n / t_fix
-    rate_pyc = n_pyc / t_pyc         # (x, T) points / s, G of both phases only
+    rate_pyc = m / t_pyc             # (x, T) points / s: G of both phases
+    rate_call = ncall / t_call
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, numba threads "
           f"{numba.get_num_threads()}, numba {numba.__version__}, python {platform.python_version()}")
-    print(f"numba compile/load (first call): {t_compile:.2f} s")
-    print(f"numba  G, mu_C, d2G of BCC+FCC: {args.n:.3g} points in {t_nb:.3f} s "
-          f"= {rate_nb:.3g} points/s = {6 * rate_nb:.3g} quantity-evaluations/s")
-    print(f"numba  fixed-T variant           : {args.n:.3g} points in {t_fix:.3f} s "
+    print(f"numba compile/cache load (first call): {t_compile:.2f} s")
+    print(f"numba     G, mu_C, d2G of BCC+FCC : {args.n:.3g} points in {t_nb:.3f} s "
+          f"= {rate_nb:.3g} points/s ({6 * rate_nb:.3g} quantity evaluations/s)")
+    print(f"numba     same, fixed-T kernels   : {args.n:.3g} points in {t_fix:.3f} s "
           f"= {rate_fix:.3g} points/s")
-    print(f"pycalphad calculate, G of BCC+FCC: {n_pyc:.3g} points in {t_pyc:.3f} s "
-          f"= {rate_pyc:.3g} points/s")
-    print(f"ratio (numba, 3 quantities/phase) / (pycalphad, G only): {rate_nb / rate_pyc:.3g}x")
+    print(f"pycalphad calculate, G of BCC+FCC, paired (broadcast=False): {m:.3g} points in "
+          f"{t_pyc:.3f} s = {rate_pyc:.3g} points/s (max |dG| vs mesosteel {dev:.2g} J/mol)")
+    print(f"pycalphad calculate, one call per point and phase: {rate_call:.3g} points/s")
+    print(f"ratio numba/pycalphad per point: {rate_nb / rate_pyc:.3g}x (fixed-T {rate_fix / rate_pyc:.3g}x;"
+          f" vs one call per point {rate_nb / rate_call:.3g}x)")
+
+
+def out_check(db, phase, x, T):
+    return db.gibbs(phase, x, T)
 
 
 if __name__ == "__main__":

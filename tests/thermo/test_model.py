@@ -223,3 +223,12 @@ def test_nucleation_kernel_callable_inside_njit(db):
     mfa, mca = db.chemical_potentials("BCC_A2", xn, 673.15)
     mfg, mcg = db.chemical_potentials("FCC_A1", 0.0211, 673.15)
     assert (mca - mfa) == pytest.approx(mcg - mfg, abs=1e-6)
+
+
+def test_pure_iron_limit(db):
+    """x = 0: mu_Fe equals G of pure Fe (no 0*inf), mu_C = -inf, d2G = +inf."""
+    for phase in ("BCC_A2", "FCC_A1", "LIQUID"):
+        mu_fe, mu_c = db.chemical_potentials(phase, 0.0, 1000.0)
+        assert mu_fe == db.gibbs(phase, 0.0, 1000.0)
+        assert mu_c == -np.inf
+        assert db.d2gibbs(phase, 0.0, 1000.0) == np.inf

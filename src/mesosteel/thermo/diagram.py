@@ -18,7 +18,7 @@ from .fec import BAINITE_STORED_ENERGY, FeC
 
 
 def _tangent(db: FeC, P1, P2, T, hi=0.45):
-    return db._tangent(P1, P2, T, 1e-300, hi)
+    return db._tangent(P1, P2, T, 1e-250, hi)
 
 
 def invariants(db: FeC) -> dict[str, tuple[float, ...]]:

@@ -286,7 +286,7 @@ class FeC:
         for i, t in enumerate(Ta.ravel()):  # one small root-find per temperature
             if not t > 0:
                 raise ValueError("temperature T must be > 0 K")
-            xa[i], xg[i] = self._tangent(self.bcc, self.fcc, float(t), 1e-300, 0.45)
+            xa[i], xg[i] = self._tangent(self.bcc, self.fcc, float(t), 1e-250, 0.45)
         return _scalar_or_array(xa, Ta.shape), _scalar_or_array(xg, Ta.shape)
 
     def _solution_stoich(self, P: np.ndarray, name: str, T: float, xs: float):
@@ -299,7 +299,7 @@ class FeC:
             return (1.0 - xs) * mfe + xs * mc - gs
 
         xmax = min(xs, self.x_max("FCC_A1" if P is self.fcc else "BCC_A2")) if P is not self.liquid else xs
-        zl, zh = math.log(1e-300), math.log(xmax * (1 - 1e-12))
+        zl, zh = math.log(1e-250), math.log(xmax * (1 - 1e-12))
         fl, fh = h(zl), h(zh)
         if not (np.isfinite(fl) and np.isfinite(fh)) or fl * fh > 0.0:
             return math.nan
@@ -328,12 +328,12 @@ class FeC:
         (T [K], x_alpha, x_gamma)
         """
         def h(T):
-            xa, xg = self._tangent(self.bcc, self.fcc, T, 1e-300, 0.45)
+            xa, xg = self._tangent(self.bcc, self.fcc, T, 1e-250, 0.45)
             _, mfe, mc, _ = K.g_mu_d2(self.fcc, xg, T)
             return 0.75 * mfe + 0.25 * mc - self.gibbs("CEMENTITE", None, T)
 
         Te = brentq(h, T_low, T_high, xtol=1e-10, rtol=1e-15)
-        xa, xg = self._tangent(self.bcc, self.fcc, Te, 1e-300, 0.45)
+        xa, xg = self._tangent(self.bcc, self.fcc, Te, 1e-250, 0.45)
         return Te, xa, xg
 
     def t0(self, T: ArrayLike, stored_energy: float = 0.0):
@@ -355,7 +355,7 @@ class FeC:
         out = np.empty(Ta.size)
         for i, t in enumerate(Ta.ravel()):
             f = lambda z: K.delta_g(self.bcc, self.fcc, math.exp(z), t) + stored_energy
-            zl, zh = math.log(1e-300), math.log(0.45)
+            zl, zh = math.log(1e-250), math.log(0.45)
             fl, fh = f(zl), f(zh)
             out[i] = math.exp(brentq(f, zl, zh, xtol=_XTOL, rtol=1e-15)) if fl * fh < 0 else math.nan
         return _scalar_or_array(out, Ta.shape)

@@ -148,27 +148,40 @@ def _gf(bRT, g0, g1, l0, l1, l2, y):
     S = l0 + s * (l1 + s * l2)
     dS = l1 + 2.0 * s * l2
     d2S = 2.0 * l2
-    ly = math.log(y)
-    lyv = math.log(yv)
+    # y ln y -> 0 at y = 0; ln 0 = -inf and 1/0 = inf written out so that the same code
+    # runs under NUMBA_DISABLE_JIT=1 (plain Python raises on log(0) and 1/0)
     ent = 0.0
     if y > 0.0:
+        ly = math.log(y)
+        iy = 1.0 / y
         ent += y * ly
+    else:
+        ly = -math.inf
+        iy = math.inf
     if yv > 0.0:
+        lyv = math.log(yv)
+        iyv = 1.0 / yv
         ent += yv * lyv
+    else:
+        lyv = -math.inf
+        iyv = math.inf
     gf = yv * g0 + y * g1 + bRT * ent + q * S
     dgf = g1 - g0 + bRT * (ly - lyv) - s * S + 2.0 * q * dS
-    d2gf = bRT * (1.0 / y + 1.0 / yv) - 2.0 * S - 4.0 * s * dS + 4.0 * q * d2S
+    d2gf = bRT * (iy + iyv) - 2.0 * S - 4.0 * s * dS + 4.0 * q * d2S
     return gf, dgf, d2gf
 
 
 @njit(**_JIT)
 def _convert(model, a, b, x, gf, dgf, d2gf):
     """Formula-unit energy in y → (G_m, μ_Fe, μ_C, d²G_m/dx²) per mole of atoms."""
+    # at x = 0, y·G_f′ → 0 (y ln y → 0): μ_Fe is the pure-Fe value, not 0·(−inf)
     if model == 1:  # substitutional, y = x
-        return gf, gf - x * dgf, gf + (1.0 - x) * dgf, d2gf
+        xdg = x * dgf if x > 0.0 else 0.0
+        return gf, gf - xdg, gf + (1.0 - x) * dgf, d2gf
     y = a * x / (b * (1.0 - x))
+    ydg = y * dgf if y > 0.0 else 0.0
     om = 1.0 - x
-    return gf / (a + b * y), (gf - y * dgf) / a, dgf / b, a * d2gf / (b * b * om * om * om)
+    return gf / (a + b * y), (gf - ydg) / a, dgf / b, a * d2gf / (b * b * om * om * om)
 
 
 @njit(**_JIT)
@@ -355,11 +368,11 @@ def _nucleation_arrays(Pa, Pg, x, T, dg, xn):
 @njit(**_JIT)
 def _solve_x(P, target, T, mode):
     """x in a convex solution phase with μ_C = target (mode 0) or dG_m/dx = μ_C − μ_Fe =
-    target (mode 1). Newton in z = ln y, safeguarded by bisection on [−745, 0)."""
+    target (mode 1). Newton in z = ln y, safeguarded by bisection on [−600, 0)."""
     model = int(P[I_MODEL])
     a = P[I_A]
     b = P[I_B]
-    lo = -745.0          # exp(-745) is the smallest positive double
+    lo = -600.0          # y >= e^-600 ~ 1e-261: far below any physical content, and RT/y stays finite
     hi = -1e-15
     g0, g1, l0, l1, l2 = _tvals(P, T)
     RT = P[I_R] * T
