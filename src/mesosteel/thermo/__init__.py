@@ -11,6 +11,13 @@ diagram and the ``mesosteel thermo`` command.
 """
 from __future__ import annotations
 
-from .fec import FeC
-
 __all__ = ["FeC"]
+
+
+def __getattr__(name: str):
+    # lazy: `import mesosteel.thermo.cli` (done by `mesosteel --help`) must not import Numba
+    if name == "FeC":
+        from .fec import FeC
+
+        return FeC
+    raise AttributeError(f"module 'mesosteel.thermo' has no attribute {name!r}")

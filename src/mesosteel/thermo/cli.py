@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from .fec import BAINITE_STORED_ENERGY, MOLAR_VOLUME_M3
+from .constants import BAINITE_STORED_ENERGY, MOLAR_VOLUME_M3
 
 
 def _db():

@@ -23,10 +23,7 @@ from scipy.optimize import brentq
 from . import kernels as K
 from .database import load_parameters, pack_phase
 
-#: Physical molar volume of steel [m³ per mole of Fe] (NOTES); the thesis' numbers use 1.0e-6.
-MOLAR_VOLUME_M3 = 7.1e-6
-#: Stored energy of bainitic ferrite for T0′ [J per mole of atoms] (NOTES).
-BAINITE_STORED_ENERGY = 400.0
+from .constants import BAINITE_STORED_ENERGY, MOLAR_VOLUME_M3  # noqa: F401  (re-exported)
 
 _ALIASES = {
     "BCC_A2": "BCC_A2", "BCC": "BCC_A2", "ALPHA": "BCC_A2", "FERRITE": "BCC_A2",

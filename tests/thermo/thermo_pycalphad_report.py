@@ -1,8 +1,8 @@
 """Print the mesosteel-vs-pycalphad comparison table of docs/parts/thermo-validation.md.
 
-    PYTHONPATH=src python3 tests/thermo/report_pycalphad.py
+    PYTHONPATH=src python3 tests/thermo/thermo_pycalphad_report.py
 
-Same references as tests/thermo/test_pycalphad.py (computed by pycalphad here), on the
+Same references as tests/thermo/test_thermo_pycalphad.py (computed by pycalphad here), on the
 test grids and on a finer one (x: 40 log-spaced values in [1e-5, 0.05], T: 25 values in
 [600, 1200] K; boundaries every 20 K from 700 to 1180 K).
 """
@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import test_pycalphad as tp  # noqa: E402
+import test_thermo_pycalphad as tp  # noqa: E402
 
 from mesosteel.thermo import FeC  # noqa: E402
 

@@ -1,0 +1,6 @@
+"""Defaults of the thermodynamics area (no heavy imports: the CLI reads them at start-up)."""
+
+#: Physical molar volume of steel [m³ per mole of Fe] (NOTES); the thesis' numbers use 1.0e-6.
+MOLAR_VOLUME_M3 = 7.1e-6
+#: Stored energy of bainitic ferrite for T0′ [J per mole of atoms] (NOTES).
+BAINITE_STORED_ENERGY = 400.0
