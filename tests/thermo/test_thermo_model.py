@@ -200,6 +200,8 @@ def test_errors_name_the_problem(db):
         db.gibbs("BCC_A2", 0.01, -5.0)
     with pytest.raises(ValueError, match="stoichiometric"):
         db.gibbs("CEMENTITE", 0.1, 900.0)
+    with pytest.raises(ValueError, match="per must be"):
+        db.gibbs("CEMENTITE", None, 900.0, per="formula")
     with pytest.raises(ValueError, match="molar_volume"):
         db.driving_force(0.01, 900.0, molar_volume=0.0)
 

@@ -179,6 +179,8 @@ class FeC:
             Gibbs energy [J/mol].
         """
         name = self.phase_name(phase)
+        if per not in ("atoms", "Fe"):
+            raise ValueError("per must be 'atoms' or 'Fe'")
         if name in ("CEMENTITE", "GRAPHITE"):
             xs = 0.25 if name == "CEMENTITE" else 1.0
             if x is not None and not np.allclose(x, xs, rtol=0, atol=1e-12):
@@ -198,8 +200,6 @@ class FeC:
         g = out[0]
         if per == "Fe":
             g = g / (1.0 - np.broadcast_to(np.asarray(x, float), shape).ravel())
-        elif per != "atoms":
-            raise ValueError("per must be 'atoms' or 'Fe'")
         return _scalar_or_array(g, shape)
 
     def chemical_potentials(self, phase: str, x: ArrayLike, T: ArrayLike):
