@@ -28,8 +28,7 @@ TDB = Path(__file__).resolve().parents[1] / "tests" / "data" / "FeC_Gustafson198
 def _all_props(Pa, Pg, x, T, out):
     """out[:, i] = G, μ_C, d²G/dx² of ferrite then austenite at (x[i], T[i])."""
     for i in prange(x.shape[0]):
-        ga, _, mca, d2a = K.g_mu_d2(Pa, x[i], T[i])
-        gg, _, mcg, d2g = K.g_mu_d2(Pg, x[i], T[i])
+        ga, _, mca, d2a, gg, _, mcg, d2g = K.g_mu_d2_pair(Pa, Pg, x[i], T[i])
         out[0, i] = ga
         out[1, i] = mca
         out[2, i] = d2a

@@ -234,3 +234,10 @@ def test_pure_iron_limit(db):
         assert mu_fe == db.gibbs(phase, 0.0, 1000.0)
         assert mu_c == -np.inf
         assert db.d2gibbs(phase, 0.0, 1000.0) == np.inf
+
+
+def test_pair_kernel_equals_single_phase_kernels(db):
+    for x, T in ((1e-4, 650.0), (0.0111, 993.15), (0.03, 1900.0)):
+        pair = K.g_mu_d2_pair(db.bcc, db.fcc, x, T)
+        assert pair[:4] == K.g_mu_d2(db.bcc, x, T)
+        assert pair[4:] == K.g_mu_d2(db.fcc, x, T)

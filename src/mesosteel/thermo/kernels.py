@@ -47,30 +47,43 @@ def _range_index(P, T):
 
 
 @njit(**_JIT)
-def _poly(P, block, r, T, lnT):
-    """SGTE polynomial of coefficient block `block`, range r, at T [J/mol formula unit]."""
-    o = I_COEF + block * BLOCK + r * NTERM
+def _basis(T):
+    """The SGTE basis at T: (T, T lnT, T², T³, T⁷, 1/T, 1/T², 1/T³, 1/T⁹); 1 is implicit."""
+    lnT = math.log(T)
     iT = 1.0 / T
     T2 = T * T
-    iT3 = iT * iT * iT
-    return (P[o] + T * (P[o + 1] + P[o + 2] * lnT + T * (P[o + 3] + T * P[o + 4]))
-            + P[o + 5] * T2 * T2 * T2 * T
-            + iT * (P[o + 6] + iT * (P[o + 7] + iT * P[o + 8]))
-            + P[o + 9] * iT3 * iT3 * iT3)
+    T3 = T2 * T
+    iT2 = iT * iT
+    iT3 = iT2 * iT
+    return T, T * lnT, T2, T3, T3 * T3 * T, iT, iT2, iT3, iT3 * iT3 * iT3
+
+
+@njit(**_JIT)
+def _dot(P, block, r, B):
+    """SGTE polynomial of coefficient block `block`, range r, basis B [J/mol formula unit]."""
+    o = I_COEF + block * BLOCK + r * NTERM
+    return (P[o] + P[o + 1] * B[0] + P[o + 2] * B[1] + P[o + 3] * B[2] + P[o + 4] * B[3]
+            + P[o + 5] * B[4] + P[o + 6] * B[5] + P[o + 7] * B[6] + P[o + 8] * B[7]
+            + P[o + 9] * B[8])
+
+
+@njit(**_JIT)
+def _tvals_b(P, T, B):
+    """End-member energies and Redlich–Kister coefficients at T, basis B = _basis(T)."""
+    r = _range_index(P, T)
+    g0 = _dot(P, 0, r, B)
+    g1 = _dot(P, 1, r, B)
+    nl = int(P[I_NL])
+    l0 = _dot(P, 2, r, B) if nl > 0 else 0.0
+    l1 = _dot(P, 3, r, B) if nl > 1 else 0.0
+    l2 = _dot(P, 4, r, B) if nl > 2 else 0.0
+    return g0, g1, l0, l1, l2
 
 
 @njit(**_JIT)
 def _tvals(P, T):
     """End-member energies and Redlich–Kister coefficients at T."""
-    r = _range_index(P, T)
-    lnT = math.log(T)
-    g0 = _poly(P, 0, r, T, lnT)
-    g1 = _poly(P, 1, r, T, lnT)
-    nl = int(P[I_NL])
-    l0 = _poly(P, 2, r, T, lnT) if nl > 0 else 0.0
-    l1 = _poly(P, 3, r, T, lnT) if nl > 1 else 0.0
-    l2 = _poly(P, 4, r, T, lnT) if nl > 2 else 0.0
-    return g0, g1, l0, l1, l2
+    return _tvals_b(P, T, _basis(T))
 
 
 # ------------------------------------------------------------------ magnetic term
@@ -199,12 +212,11 @@ def _x_of_y(model, a, b, y):
 
 
 @njit(**_JIT)
-def g_mu_d2(P, x, T):
-    """(G_m [J/mol atoms], μ_Fe, μ_C [J/mol], d²G_m/dx² [J/mol atoms]) of a solution phase."""
+def _g_mu_d2_b(P, x, T, B):
     model = int(P[I_MODEL])
     a = P[I_A]
     b = P[I_B]
-    g0, g1, l0, l1, l2 = _tvals(P, T)
+    g0, g1, l0, l1, l2 = _tvals_b(P, T, B)
     y = _site_fraction(model, a, b, x)
     gf, dgf, d2gf = _gf(b * P[I_R] * T, g0, g1, l0, l1, l2, y)
     if model == 0:
@@ -213,6 +225,24 @@ def g_mu_d2(P, x, T):
         dgf += dm
         d2gf += d2m
     return _convert(model, a, b, x, gf, dgf, d2gf)
+
+
+@njit(**_JIT)
+def g_mu_d2(P, x, T):
+    """(G_m [J/mol atoms], μ_Fe, μ_C [J/mol], d²G_m/dx² [J/mol atoms]) of a solution phase."""
+    return _g_mu_d2_b(P, x, T, _basis(T))
+
+
+@njit(**_JIT)
+def g_mu_d2_pair(Pa, Pg, x, T):
+    """:func:`g_mu_d2` of two phases at the same (x, T), sharing the temperature basis.
+
+    Returns (G_α, μ_Fe^α, μ_C^α, G″_α, G_γ, μ_Fe^γ, μ_C^γ, G″_γ).
+    """
+    B = _basis(T)
+    ga, mfa, mca, d2a = _g_mu_d2_b(Pa, x, T, B)
+    gg, mfg, mcg, d2g = _g_mu_d2_b(Pg, x, T, B)
+    return ga, mfa, mca, d2a, gg, mfg, mcg, d2g
 
 
 @njit(**_JIT)
@@ -265,7 +295,7 @@ def driving_force_density(Pa, Pg, x, T, molar_volume):
 def g_stoichiometric(P, T):
     """Gibbs energy per mole of atoms [J/mol] of a stoichiometric phase Fe_a C_b."""
     r = _range_index(P, T)
-    return _poly(P, 0, r, T, math.log(T)) / (P[I_A] + P[I_B])
+    return _dot(P, 0, r, _basis(T)) / (P[I_A] + P[I_B])
 
 
 # ------------------------------------------------------------------ fixed temperature
