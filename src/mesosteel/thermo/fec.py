@@ -275,7 +275,8 @@ class FeC:
         -------
         (x_alpha, x_gamma)
             C mole fractions; NaN where there is no α+γ field (above the pure-Fe A3,
-            1184.8 K, below the γ→δ temperature).
+            1184.8 K, up to the γ→δ temperature 1667.5 K); above that the BCC phase is δ
+            and the result is the δ/γ boundary.
         """
         Ta = np.asarray(T, float)
         xa = np.empty(Ta.size)
@@ -295,8 +296,9 @@ class FeC:
             g, mfe, mc, d2 = K.g_mu_d2(P, x, T)
             return (1.0 - xs) * mfe + xs * mc - gs
 
-        xmax = min(xs, self.x_max("FCC_A1" if P is self.fcc else "BCC_A2")) if P is not self.liquid else xs
-        zl, zh = math.log(1e-250), math.log(xmax * (1 - 1e-12))
+        # h rises monotonically on 0 < x < xs: dh/dx = (xs - x) G'' (xs = 0.25 is below
+        # the x_max of every solution phase)
+        zl, zh = math.log(1e-250), math.log(xs * (1 - 1e-12))
         fl, fh = h(zl), h(zh)
         if not (np.isfinite(fl) and np.isfinite(fh)) or fl * fh > 0.0:
             return math.nan
