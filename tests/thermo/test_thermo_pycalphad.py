@@ -174,3 +174,28 @@ def test_t0_matches_pycalphad(pyc, db):
 
     x_ref = brentq(dg, 0.02, 0.08, xtol=1e-12)
     assert abs(db.t0(T) - x_ref) < 1e-9
+
+
+def test_eutectic_matches_pycalphad(pyc, db):
+    """L -> gamma + Fe3C: T where pycalphad's gamma+L tangent passes through G(Fe3C)."""
+    from mesosteel.thermo.diagram import invariants
+
+    def eq(T):
+        res = equilibrium(pyc["dbf"], COMPS, ["FCC_A1", "LIQUID"],
+                          {v.T: T, v.P: P0, v.N: 1, v.X("C"): 0.12}, model=pyc["models"])
+        phases = list(res.Phase.values.squeeze())
+        assert "FCC_A1" in phases and "LIQUID" in phases, f"pycalphad found {phases} at {T} K"
+        xs = res.X.sel(component="C").values.squeeze()
+        return res.MU.values.squeeze(), xs[phases.index("FCC_A1")], xs[phases.index("LIQUID")]
+
+    def h(T):
+        mu = eq(T)[0]
+        g_cem = calculate(pyc["dbf"], COMPS, "CEMENTITE", T=T, P=P0, N=1,
+                          model=pyc["models"]).GM.values.ravel()[0]
+        return 0.25 * mu[0] + 0.75 * mu[1] - g_cem
+
+    T_ref = brentq(h, 1400.0, 1440.0, xtol=1e-4)
+    TE, xg, xl = invariants(db)["eutectic"]
+    assert abs(TE - T_ref) < 0.01  # same bar as the eutectoid
+    _, xg_ref, xl_ref = eq(TE)
+    assert abs(xg - xg_ref) < 1e-8 and abs(xl - xl_ref) < 1e-8

@@ -71,6 +71,26 @@ def main() -> None:
     ra, rg, _ = tp._pyc_two_phase(pyc, Te, 0.01)
     rows.append((f"eutectoid T [K] (pycalphad {Tref:.4f})", abs(Te - Tref)))
     rows.append((f"eutectoid x_alpha, x_gamma (pycalphad {ra:.4e}, {rg:.6f})", max(abs(xa - ra), abs(xg - rg))))
+    from mesosteel.thermo.diagram import invariants
+
+    def eqL(t):
+        res = tp.equilibrium(pyc["dbf"], tp.COMPS, ["FCC_A1", "LIQUID"],
+                             {tp.v.T: t, tp.v.P: tp.P0, tp.v.N: 1, tp.v.X("C"): 0.12}, model=pyc["models"])
+        ph = list(res.Phase.values.squeeze())
+        xs = res.X.sel(component="C").values.squeeze()
+        return res.MU.values.squeeze(), xs[ph.index("FCC_A1")], xs[ph.index("LIQUID")]
+
+    def hE(t):
+        gc = tp.calculate(pyc["dbf"], tp.COMPS, "CEMENTITE", T=t, P=tp.P0, N=1,
+                          model=pyc["models"]).GM.values.ravel()[0]
+        mu = eqL(t)[0]
+        return 0.25 * mu[0] + 0.75 * mu[1] - gc
+
+    TEref = brentq(hE, 1400.0, 1440.0, xtol=1e-9)
+    TE, xgE, xlE = invariants(db)["eutectic"]
+    _, rg, rl = eqL(TE)
+    rows.append((f"eutectic T [K] (pycalphad {TEref:.4f})", abs(TE - TEref)))
+    rows.append((f"eutectic x_gamma, x_L (pycalphad {rg:.6f}, {rl:.6f})", max(abs(xgE - rg), abs(xlE - rl))))
     print("| quantity | max abs deviation |")
     print("| --- | --- |")
     for name, val in rows:
