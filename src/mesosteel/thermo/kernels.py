@@ -29,8 +29,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .database import (BLOCK, I_A, I_AFM, I_B, I_BC, I_BP, I_BVA, I_COEF, I_INVA, I_INVB, I_LB0,
-                       I_MC1, I_MC2, I_MINVA, I_MODEL, I_NL, I_NR, I_P, I_R, I_TCC, I_TCVA,
+from .database import (BLOCK, I_A, I_AFM, I_B, I_BC, I_BP, I_BVA, I_COEF, I_LB0,
+                       I_MC1, I_MC2, I_MINVA, I_MODEL, I_NL, I_NR, I_R, I_TCC, I_TCVA,
                        NTERM)
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
