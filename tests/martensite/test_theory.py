@@ -1,0 +1,81 @@
+"""Closed-form parts of the martensite model against the numbers printed in the thesis."""
+import math
+
+import numpy as np
+import pytest
+
+from mesosteel.crystal import correspondence_matrix, cube_rotations, variant_matrices
+from mesosteel.pf.martensite_theory import (
+    aspect_ratio,
+    plate_coefficients,
+    predicted_normal,
+    quadratic_form,
+    resolved_stress,
+    shear_modulus,
+)
+
+
+def test_shear_modulus_eq_3_32():
+    # Eq. 3.32 with mu0 = 85 GPa, D = 10 GPa; the thesis quotes 72 GPa at 523.15 K.
+    # Exact value 85 - 10/(exp(298/523.15) - 1) = 71.97 GPa: "72" is it rounded to 2 digits.
+    mu = shear_modulus(523.15)
+    assert mu == pytest.approx(85e9 - 10e9 / math.expm1(298 / 523.15), rel=1e-15)
+    assert round(mu / 1e9) == 72
+
+
+def test_aspect_ratio_eq_3_33():
+    # thesis §3.3: f1 = 0.85, mu = 72 GPa, sigma_p = 0.285, K = -3.6e9 J/m3 -> c/a = 0.045197387
+    # (printed to 8 significant digits, so 5e-9 absolute)
+    r = aspect_ratio(-3.6e9, 72e9, 0.285, 0.85)
+    assert abs(r - 0.045197387) < 5e-9
+    # Eq. D-22: dK = 4(1 - sigma_p) K / (mu pi c/a) = -0.045518313/(c/a) (printed to 8 digits)
+    kappa = 4 * (1 - 0.285) * -3.6e9 / (72e9 * math.pi)
+    assert abs(kappa - -0.045518313) < 1e-9
+    dK = kappa / r
+    # and the root satisfies Eq. 3.33 (to rounding of the quadratic solution)
+    assert (1 + dK) / (0.85 + dK) == pytest.approx(r, rel=1e-9)
+    # favourable growth requires c/a < 0.045518313 (App. D, after Eq. 22)
+    assert r < 0.045518313
+
+
+def test_aspect_ratio_under_stress_eq_d28():
+    # App. D cases 2 and 3 print c/a = 0.0576 (3 digits). With tau the in-plane normal
+    # stress along the shear direction (sigma_11 in the plate frame) and sigma_N = sigma_33:
+    r = aspect_ratio(-3.6e9, 72e9, 0.285, 0.85, sigma_N_Pa=1e9, tau_Pa=1e9)
+    assert round(r, 4) == 0.0576
+    # the plate-frame stress tensors of cases 2 and 3, with the identity operator
+    A = np.eye(3)
+    for sig in (np.diag([1e9, 0, 1e9]), np.diag([1e9, 1e9, 1e9])):
+        sN, t = resolved_stress(A, sig, tau="in_plane_normal")
+        assert round(aspect_ratio(-3.6e9, 72e9, sigma_N_Pa=sN, tau_Pa=t), 4) == 0.0576
+        # the resolved shear reading gives tau = 0 here and c/a = 0.0584 instead
+        sN, t = resolved_stress(A, sig, tau="resolved_shear")
+        assert t == 0 and round(aspect_ratio(-3.6e9, 72e9, sigma_N_Pa=sN, tau_Pa=t), 4) == 0.0584
+    with pytest.raises(ValueError):
+        aspect_ratio(+3.6e9, 72e9)
+
+
+def test_coefficients_ratio_is_aspect_ratio():
+    r = aspect_ratio(-3.6e9, 72e9)
+    c = plate_coefficients(-3.6e9, 72e9, r)
+    assert c[0] == c[1] and c[0] < 0 and c[2] < 0
+    assert c[2] / c[0] == pytest.approx(r, rel=1e-12)  # Eq. 3.33 is this ratio
+
+
+def test_predicted_normals_24_distinct():
+    H = correspondence_matrix("Fe-30Ni-0.3C")
+    V = variant_matrices(H)
+    c = plate_coefficients(-3.6e9, 72e9, aspect_ratio(-3.6e9, 72e9))
+    n = predicted_normal(quadratic_form(V, c))
+    assert n.shape == (24, 3)
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1, atol=1e-12)
+    # variant k's normal is R_k^T n_1 (Q_k = R_k^T Q_1 R_k)
+    R = cube_rotations()
+    n1 = n[0]
+    for k in range(24):
+        assert abs(abs(n[k] @ (R[k].T @ n1)) - 1) < 1e-12
+    # distinct as planes (n and -n are the same plane)
+    cosines = np.abs(n @ n.T)[np.triu_indices(24, 1)]
+    assert cosines.max() < 1 - 1e-6
+    # for a scaled-rotation H the normal is H's third row (NOTES: ~26 deg from {3 15 10})
+    np.testing.assert_allclose(abs(n1 @ H[2] / np.linalg.norm(H[2])), 1, atol=1e-9)
