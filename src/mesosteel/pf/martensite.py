@@ -1,0 +1,506 @@
+"""Single-order-parameter martensite phase-field model (thesis §3.3, App. D).
+
+Evolution (Eq. 3.19 with the sign of the double-well term corrected, NOTES)::
+
+    φ_t = M_φ [ ε²∇²φ − (1/2ω) φ(1−φ)(1−2φ) − h′(φ) S g(∇φ) ],   h′ = 30φ²(1−φ)²
+
+with ε² = 3λσ/1.1, ω = λ/(26.4σ), and the driving force of the cell's plate (Eq. 3.31 in
+the sample frame, Eq. D-27 under applied stress)::
+
+    g = ∇φᵀ Q_p ∇φ,   Q_p = A_pᵀ C_p A_p,   A_p = H R_k Gᵀ,
+    C_p = diag((f₁+dK)/d − τ, (f₂+dK)/d − τ, (1+dK)/d − σ_N)   [J/m³]
+
+H the lattice-correspondence matrix (App. D Table 1), R_k the cube rotation of the plate's
+variant k, G = (SJγ) the orientation of its parent austenite grain (Euler angles),
+1/d = (c/a)μπ/(4(1−σ_p)) with c/a from Eq. 3.33 (Eq. D-28 under stress).
+
+**∇φ in g is the difference of φ per grid spacing** (dimensionless), the thesis'
+phenomenological reading that makes the units of g J/m³ (NOTES). ``S`` (case key
+``phase_field.driving_force_scale``) is the documented scale of the driving force relative
+to capillarity that the thesis does not print; S = (ℓ_g/Δx)² if ∇φ is made dimensionless
+with a length ℓ_g instead of Δx. Without it (S = 1) no plate grows from the App. D seed
+(NOTES); the default S = 48 grows one across a 64³ grid in ~300 steps.
+
+Ids (field ``grain_id``): 0 grain boundaries and domain faces, 1..n austenite grains,
+n+1.. one id per plate. A plate grows only into its parent grain and only next to a cell
+of its own id; it sees other ids as φ = 0 (see :mod:`mesosteel.pf.martensite_kernel`).
+
+Time in s, lengths in m, energies in J/m³. Explicit Euler; the time step is
+``run.dt_safety`` × the stability limit (:meth:`Martensite.stability_limit`).
+"""
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from ..config import CaseBase, StrictModel
+from ..crystal import (
+    ALLOYS,
+    cube_rotations,
+    euler_to_matrix,
+    matrix_to_euler,
+    random_orientations,
+    sample_frame_operator,
+)
+from ..errors import CaseError
+from ..model import GridFrame, Model, choose_dt
+from . import martensite_theory as th
+from .grid import Grid
+from .martensite_kernel import isotropic_weights, step_kernel
+from .microstructure import boundary_mask, voronoi_labels
+from .nucleation import seed_box, seed_profile
+
+Matrix3 = list[list[float]]
+
+
+# --------------------------------------------------------------------------------------
+# configuration
+
+
+class MartensiteGridConfig(StrictModel):
+    """The ``[grid]`` section: a 3D grid; the domain faces are boundary cells (id 0)."""
+
+    shape: list[int] = Field(description="cells along x, y, z (3 entries, each >= 9)")
+    spacing: float | None = Field(None, gt=0, description="cell size Δx [m]; default 0.5 λ (thesis)")
+
+    @field_validator("shape")
+    @classmethod
+    def _shape(cls, v):
+        if len(v) != 3 or any(n < 9 for n in v):
+            raise ValueError("expected 3 cell counts, each >= 9, e.g. [100, 100, 100]")
+        return v
+
+
+class MaterialConfig(StrictModel):
+    """The ``[material]`` section: crystallography, elasticity and chemical driving force."""
+
+    alloy: Literal[tuple(ALLOYS)] = Field("Fe-30Ni-0.3C", description="lattice-correspondence matrix of App. D Table 1")
+    correspondence: Matrix3 | None = Field(None, description="3x3 matrix H overriding `alloy` (rows: plate axes)")
+    poisson_ratio: float = Field(0.285, gt=0, lt=0.5, description="Poisson's ratio σ_p [-]")
+    f1: float = Field(0.85, gt=0, lt=1, description="in-plane strain coefficient f₁ = f₂ [-]; thesis rounds (2−σ_p)/2 to 0.85")
+    temperature_K: float = Field(523.15, gt=0, description="temperature [K] (shear modulus Eq. 3.32, thermodynamic K)")
+    shear_modulus_Pa: float | None = Field(None, gt=0, description="shear modulus μ [Pa]; default Eq. 3.32 at temperature_K")
+    K_J_m3: float | None = Field(-3.6e9, lt=0, description="chemical free-energy change K [J/m³], negative; "
+                                 "set to none (omit, with carbon_mole_fraction) to compute it")
+    carbon_mole_fraction: float | None = Field(None, gt=0, lt=0.2, description="carbon x: K from mesosteel.thermo "
+                                               "(FeC().driving_force) at temperature_K [-]")
+    molar_volume_m3: float = Field(7.1e-6, gt=0, description="molar volume converting J/mol to J/m³ [m³/mol]; "
+                                   "1.0e-6 reproduces the thesis' numbers (NOTES)")
+    aspect_ratio: float | None = Field(None, gt=0, lt=1, description="c/a; default from Eq. 3.33 / D-28")
+
+    @model_validator(mode="after")
+    def _k(self):
+        if self.carbon_mole_fraction is not None and "K_J_m3" in self.model_fields_set and self.K_J_m3 is not None:
+            raise ValueError("give either material.K_J_m3 or material.carbon_mole_fraction, not both")
+        return self
+
+
+class PhaseFieldConfig(StrictModel):
+    """The ``[phase_field]`` section."""
+
+    mobility: float = Field(100.0, gt=0, description="phase-field mobility M_φ [m³/(J s)]")
+    interface_energy_J_m2: float = Field(0.6, gt=0, description="interface energy σ [J/m²]")
+    half_thickness_m: float = Field(14.3e-9, gt=0, description="interface half-thickness λ [m]")
+    driving_force_scale: float = Field(48.0, gt=0, description="S: scale of the driving force g relative to "
+                                       "capillarity [-] (NOTES; S = (ℓ_g/Δx)²)")
+    stencil: Literal["isotropic", "central"] = Field("isotropic", description="27-point isotropic stencils, or "
+                                                     "2-point gradient / 7-point Laplacian")
+    claim_threshold: float = Field(1e-3, ge=0, lt=1, description="φ of a plate cell above which its austenite "
+                                   "neighbours join the plate [-]")
+    gradient_bound: float = Field(0.5, gt=0, le=2, description="largest |∇φ| per cell assumed by the stability limit [-]")
+
+
+class GrainsConfig(StrictModel):
+    """The ``[microstructure]`` section: austenite grains (Voronoi)."""
+
+    grains: int = Field(1, ge=1, description="number of austenite grains")
+    grain_seeds: list[list[float]] | None = Field(None, description="Voronoi seed points in cell coordinates; default random")
+    orientations: list[list[float]] | Literal["random"] = Field(
+        "random", description="Bunge Euler angles (φ1, Φ, φ2) [rad] per grain, or 'random'")
+
+
+class SeedConfig(StrictModel):
+    """One ``[[nucleation.seeds]]`` entry: an App. D nucleus."""
+
+    position: list[float] = Field(description="centre in cell coordinates (cell i has its centre at i)")
+    variant: int | Literal["random", "best"] = Field("random", description="1..24, 'random', or 'best' (largest "
+                                                     "interaction U with the applied stress)")
+    step: int = Field(0, ge=0, description="step at which the nucleus is placed")
+
+    @field_validator("variant")
+    @classmethod
+    def _variant(cls, v):
+        if isinstance(v, int) and not 1 <= v <= 24:
+            raise ValueError("variant must be 1..24, 'random' or 'best'")
+        return v
+
+
+class NucleationConfig(StrictModel):
+    """The ``[nucleation]`` section: given nuclei and/or random ones on boundary cells."""
+
+    seeds: list[SeedConfig] = Field(default_factory=list, description="nuclei at given points")
+    boundary_every: int | None = Field(None, ge=1, description="steps between nuclei at random boundary (id 0) cells")
+    boundary_max: int = Field(0, ge=0, description="maximum number of random boundary nuclei")
+    boundary_start: int = Field(0, ge=0, description="step of the first random boundary nucleus")
+    boundary_variant: Literal["random", "best"] = Field("random", description="variant of random nuclei")
+
+
+class StressConfig(StrictModel):
+    """The ``[stress]`` section: applied stress (Eqs 3.34–3.36, D-26–D-28)."""
+
+    sigma_Pa: Matrix3 = Field([[0.0] * 3] * 3, description="applied stress tensor in the sample frame [Pa]")
+    tau: Literal[th.TAU_CHOICES] = Field("resolved_shear", description="τ on the habit plane: 'resolved_shear' "
+                                         "(s·σ·n) or 'in_plane_normal' (s·σ·s)")
+    self_consistent: bool = Field(True, description="re-solve c/a per plate with Eq. D-28 (thesis); else keep "
+                                  "the unstressed c/a")
+
+    @field_validator("sigma_Pa")
+    @classmethod
+    def _sym(cls, v):
+        a = np.asarray(v, dtype=float)
+        if a.shape != (3, 3) or not np.allclose(a, a.T):
+            raise ValueError("expected a symmetric 3x3 tensor")
+        return v
+
+
+class AnalysisConfig(StrictModel):
+    """The ``[analysis]`` section."""
+
+    record_every: int = Field(100, ge=1, description="steps between records of the martensite volume fraction")
+
+
+class MartensiteConfig(CaseBase):
+    model: Literal["martensite"] = "martensite"
+    grid: MartensiteGridConfig
+    material: MaterialConfig = Field(default_factory=MaterialConfig)
+    phase_field: PhaseFieldConfig = Field(default_factory=PhaseFieldConfig)
+    microstructure: GrainsConfig = Field(default_factory=GrainsConfig)
+    nucleation: NucleationConfig = Field(default_factory=NucleationConfig)
+    stress: StressConfig = Field(default_factory=StressConfig)
+    analysis: AnalysisConfig = Field(default_factory=AnalysisConfig)
+
+
+def _sym6(Q):
+    return np.array([Q[0, 0], Q[1, 1], Q[2, 2], Q[0, 1], Q[0, 2], Q[1, 2]])
+
+
+# --------------------------------------------------------------------------------------
+# model
+
+
+class Martensite(Model):
+    """Martensite plates growing in polycrystalline austenite (see the module docstring)."""
+
+    Config = MartensiteConfig
+
+    def __init__(self, case: MartensiteConfig):
+        super().__init__(case)
+        mat, pf, ms = case.material, case.phase_field, case.microstructure
+        lam, sig = pf.half_thickness_m, pf.interface_energy_J_m2
+        self.dx = case.grid.spacing if case.grid.spacing is not None else 0.5 * lam
+        self.grid = Grid(case.grid.shape, self.dx, "noflux")
+        self.grid.check_memory(6)
+        self.eps2 = 3 * lam * sig / 1.1          # J/m
+        self.omega = lam / (26.4 * sig)           # m³/J
+        self.a_lap = self.eps2 / self.dx**2       # J/m³ (Laplacian in grid units)
+        self.a_well = 1.0 / (2.0 * self.omega)    # J/m³
+        self.S = pf.driving_force_scale
+        self.stencil = 0 if pf.stencil == "isotropic" else 1
+
+        # --- material -----------------------------------------------------------------
+        self.H = np.array(mat.correspondence if mat.correspondence is not None else ALLOYS[mat.alloy], dtype=float)
+        if self.H.shape != (3, 3) or abs(np.linalg.det(self.H)) < 1e-6:
+            raise CaseError("material.correspondence: expected an invertible 3x3 matrix")
+        self.mu = mat.shear_modulus_Pa if mat.shear_modulus_Pa is not None else th.shear_modulus(mat.temperature_K)
+        self.K = self._chemical_K(mat)
+        try:
+            self.aspect0 = mat.aspect_ratio if mat.aspect_ratio is not None else th.aspect_ratio(
+                self.K, self.mu, mat.poisson_ratio, mat.f1)
+        except ValueError as exc:
+            raise CaseError(f"material.K_J_m3 = {self.K:g}: {exc}; use a more negative K") from None
+        self.sigma = np.array(case.stress.sigma_Pa, dtype=float)
+
+        # --- microstructure -------------------------------------------------------------
+        shape = self.grid.shape
+        n = ms.grains
+        if ms.grain_seeds is not None:
+            seeds = np.asarray(ms.grain_seeds, dtype=float)
+            if seeds.shape != (n, 3):
+                raise CaseError(f"microstructure.grain_seeds: expected {n} points of 3 cell coordinates")
+        else:
+            seeds = self.rng.random((n, 3)) * np.array(shape)
+        if ms.orientations == "random":
+            G = random_orientations(self.rng, n)
+        else:
+            e = np.asarray(ms.orientations, dtype=float)
+            if e.shape != (n, 3):
+                raise CaseError(f"microstructure.orientations: expected {n} triples of Euler angles [rad] or 'random'")
+            G = euler_to_matrix(e)
+        self.n_grains = n
+        self.G = np.concatenate([np.eye(3)[None], G])  # index by grain id (0 unused)
+        self.labels = voronoi_labels(shape, seeds)      # Voronoi grain of every cell (incl. boundaries)
+        ids = self.labels.copy()
+        ids[boundary_mask(self.labels)] = 0
+
+        # --- plates: table sized for every nucleus the case can make ---------------------
+        nuc = case.nucleation
+        self.max_plates = len(nuc.seeds) + (nuc.boundary_max if nuc.boundary_every else 0)
+        n_ids = n + 1 + self.max_plates
+        self.parent = np.full(n_ids, -1, dtype=np.int64)
+        self.Q = np.zeros((n_ids, 6))
+        self.plate_variant = np.zeros(self.max_plates, dtype=np.int64)
+        self.plate_step = np.zeros(self.max_plates, dtype=np.int64)
+        self.plate_aspect = np.zeros(self.max_plates)
+        self.plate_sigma_N = np.zeros(self.max_plates)
+        self.plate_tau = np.zeros(self.max_plates)
+        self.plate_normal_pred = np.zeros((self.max_plates, 3))
+        self.n_plates = 0
+        self.n_boundary_nuclei = 0
+
+        # --- arrays ----------------------------------------------------------------------
+        self.phi = self.grid.zeros()
+        self.ids = np.full(self.grid.padded_shape, -1, dtype=np.int64)
+        self.ids[1:-1, 1:-1, 1:-1] = ids
+        self._phi2 = self.phi.copy()
+        self._ids2 = self.ids.copy()
+        self.dforce = self.grid.zeros()
+        self.w = isotropic_weights()
+        self.history = {"step": [], "time_s": [], "martensite_fraction": [], "n_plates": []}
+
+        # --- time step -------------------------------------------------------------------
+        self.dt_limit = self.stability_limit()
+        self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety, what="the martensite phase-field equation")
+        self.n_updates = self.grid.n_cells
+        self._nucleate(0)
+
+    # ----------------------------------------------------------------------------------
+    def _chemical_K(self, mat) -> float:
+        if mat.carbon_mole_fraction is None:
+            if mat.K_J_m3 is None:
+                raise CaseError("material.K_J_m3: missing; give K [J/m3] or material.carbon_mole_fraction")
+            return float(mat.K_J_m3)
+        try:
+            from ..thermo import FeC  # optional: written in parallel (lazy import)
+        except ImportError as exc:
+            raise CaseError(f"material.carbon_mole_fraction needs mesosteel.thermo ({exc}); give material.K_J_m3 instead") from None
+        K = float(FeC().driving_force(mat.carbon_mole_fraction, mat.temperature_K, molar_volume=mat.molar_volume_m3))
+        if not K < 0:
+            raise CaseError(f"material.carbon_mole_fraction = {mat.carbon_mole_fraction}: K = {K:g} J/m3 >= 0 at "
+                            f"{mat.temperature_K} K, martensite cannot form; lower the carbon or the temperature")
+        return K
+
+    def stability_limit(self) -> float:
+        """Explicit-Euler limit of dt [s].
+
+        In units of 1/(M_φ ε²/Δx²): min of 2/λ_L (λ_L the largest eigenvalue of the
+        Laplacian stencil: 52/9 isotropic, 12 for 7-point) and 1/v, v the largest speed
+        [cells per unit] of the driving term linearised in ∇φ,
+        v = 2·max h′·S·max|eig Q|·|∇φ|_max / (ε²/Δx²), with |∇φ|_max =
+        ``phase_field.gradient_bound`` per cell. The driving-term bound shrinks as 1/S.
+        """
+        lam_L = 52.0 / 9.0 if self.stencil == 0 else 12.0
+        # the largest |eig Q| any plate can have: bound over the 24 variants, stressed or not
+        c = np.abs(self._coefficients(np.eye(3))[0]).max()
+        if np.any(self.sigma):
+            c += np.abs(np.linalg.eigvalsh(self.sigma)).max() + abs(self.K)  # stressed coefficients stay below this
+        q = c * np.linalg.norm(self.H, 2) ** 2 / self.a_lap
+        v = 2.0 * (30.0 / 16.0) * self.S * q * self.case.phase_field.gradient_bound
+        tau = min(2.0 / lam_L, 1.0 / v)
+        return tau / (self.case.phase_field.mobility * self.a_lap)
+
+    def _coefficients(self, A):
+        """(diag C [J/m³], c/a, σ_N, τ) of a plate with sample-frame operator A."""
+        mat, st = self.case.material, self.case.stress
+        sN, t = th.resolved_stress(A, self.sigma, st.tau)
+        sN, t = float(sN), float(t)
+        r = self.aspect0
+        if np.any(self.sigma) and st.self_consistent and mat.aspect_ratio is None:
+            try:
+                r = th.aspect_ratio(self.K, self.mu, mat.poisson_ratio, mat.f1, sN, t)
+            except ValueError:
+                r = self.aspect0  # no consistent shape: keep the unstressed c/a (documented)
+        c = th.plate_coefficients(self.K, self.mu, r, mat.poisson_ratio, mat.f1, sN, t)
+        return c, r, sN, t
+
+    def variant_operators(self, grain: int) -> np.ndarray:
+        """The 24 sample-frame operators A_k = H R_k Gᵀ of grain ``grain`` (24, 3, 3)."""
+        HR = self.H[None] @ cube_rotations()
+        return HR @ self.G[grain].T[None]
+
+    def _choose_variant(self, grain: int, how) -> int:
+        if isinstance(how, int):
+            return how
+        if how == "best":
+            sN, t = th.resolved_stress(self.variant_operators(grain), self.sigma, self.case.stress.tau)
+            return int(np.argmax(th.interaction_energy(sN, t))) + 1
+        return int(self.rng.integers(1, 25))
+
+    def add_plate(self, centre, grain: int, variant: int) -> int:
+        """Place an App. D nucleus of ``variant`` (1..24) in ``grain`` at ``centre`` (cell
+        coordinates); returns its id. Cells of the grain within 4 cells take the plate's id
+        and φ = max(φ, seed); boundary cells within 1 cell (the nucleus core) too."""
+        if self.n_plates >= self.max_plates:
+            raise RuntimeError("plate table full")
+        p = self.n_plates
+        pid = self.n_grains + 1 + p
+        A = self.variant_operators(grain)[variant - 1]
+        c, r, sN, t = self._coefficients(A)
+        Qm = th.quadratic_form(A, c)
+        self.Q[pid] = _sym6(Qm)
+        self.parent[pid] = grain
+        self.plate_variant[p] = variant
+        self.plate_step[p] = self.step
+        self.plate_aspect[p] = r
+        self.plate_sigma_N[p] = sN
+        self.plate_tau[p] = t
+        # the predicted normal of the unstressed plate (NOTES): eigenvector of Q with the
+        # eigenvalue of smallest magnitude
+        self.plate_normal_pred[p] = th.predicted_normal(th.quadratic_form(A, self._coefficients_unstressed()))
+        sl, rr = seed_box(self.grid.shape, centre)
+        inner = (slice(sl[0].start + 1, sl[0].stop + 1), slice(sl[1].start + 1, sl[1].stop + 1),
+                 slice(sl[2].start + 1, sl[2].stop + 1))
+        ids = self.ids[inner]
+        phi = self.phi[inner]
+        prof = seed_profile(rr)
+        take = (prof > 0) & ((ids == grain) | ((ids == 0) & (rr <= 1.0) & (self.labels[sl] == grain)))
+        ids[take] = pid
+        phi[take] = np.maximum(phi[take], prof[take])
+        self.n_plates += 1
+        return pid
+
+    def _coefficients_unstressed(self):
+        mat = self.case.material
+        return th.plate_coefficients(self.K, self.mu, self.aspect0, mat.poisson_ratio, mat.f1)
+
+    def _nucleate(self, step: int) -> None:
+        """Place the nuclei scheduled for ``step``."""
+        nuc = self.case.nucleation
+        for s in nuc.seeds:
+            if s.step == step:
+                pos = np.asarray(s.position, dtype=float)
+                cell = tuple(np.clip(np.rint(pos).astype(int), 0, np.array(self.grid.shape) - 1))
+                grain = int(self.labels[cell])
+                self.add_plate(pos, grain, self._choose_variant(grain, s.variant))
+        if (nuc.boundary_every and self.n_boundary_nuclei < nuc.boundary_max and step >= nuc.boundary_start
+                and (step - nuc.boundary_start) % nuc.boundary_every == 0):
+            cell = self._random_boundary_cell()
+            if cell is not None:
+                grain = int(self.labels[cell])
+                self.add_plate(np.array(cell, dtype=float), grain, self._choose_variant(grain, nuc.boundary_variant))
+                self.n_boundary_nuclei += 1
+
+    def _random_boundary_cell(self):
+        """A random boundary cell (id 0) with an untransformed face neighbour of its own
+        Voronoi grain; None if 200 tries find none."""
+        ids = self.ids[1:-1, 1:-1, 1:-1]
+        cand = np.flatnonzero(ids == 0)
+        if cand.size == 0:
+            return None
+        for _ in range(200):
+            cell = np.unravel_index(int(cand[self.rng.integers(cand.size)]), ids.shape)
+            g = self.labels[cell]
+            i, j, k = (c + 1 for c in cell)
+            nb = self.ids[i - 1:i + 2, j - 1:j + 2, k - 1:k + 2]
+            if np.any(nb == g):
+                return cell
+        return None
+
+    # ----------------------------------------------------------------------------------
+    def advance(self, nsteps: int) -> None:
+        rec = self.case.analysis.record_every
+        if self.step == 0 and not self.history["step"]:
+            self._record()
+        for _ in range(nsteps):
+            if self.step > 0:
+                self._nucleate(self.step)
+            step_kernel(self.phi, self.ids, self._phi2, self._ids2, self.dforce, self.parent, self.Q,
+                        self.n_grains, self.w, self.stencil, self.a_lap, self.a_well, self.S,
+                        self.case.phase_field.mobility, self.dt, self.case.phase_field.claim_threshold)
+            self.phi, self._phi2 = self._phi2, self.phi
+            self.ids, self._ids2 = self._ids2, self.ids
+            self.step += 1
+            self.time += self.dt
+            if self.step % rec == 0:
+                self._record()
+
+    def _record(self) -> None:
+        self.history["step"].append(self.step)
+        self.history["time_s"].append(self.time)
+        self.history["martensite_fraction"].append(self.martensite_fraction())
+        self.history["n_plates"].append(self.n_plates)
+
+    def martensite_fraction(self) -> float:
+        """Fraction of the cells with φ > 0.5."""
+        return float(np.count_nonzero(self.grid.interior(self.phi) > 0.5)) / self.grid.n_cells
+
+    # ----------------------------------------------------------------------------------
+    def frame(self) -> GridFrame:
+        return GridFrame(
+            fields={
+                "phi": self.grid.interior(self.phi).copy(),
+                "grain_id": self.grid.interior(self.ids).astype(np.float64),
+                "driving_force": self.grid.interior(self.dforce).copy(),
+            },
+            spacing=(self.dx,) * 3,
+            length_unit="m",
+            units={"phi": "1", "grain_id": "1", "driving_force": "J/m^3"},
+        )
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "phi": self.phi, "ids": self.ids, "parent": self.parent, "Q": self.Q,
+            "plate_variant": self.plate_variant, "plate_step": self.plate_step, "plate_aspect": self.plate_aspect,
+            "plate_sigma_N": self.plate_sigma_N, "plate_tau": self.plate_tau,
+            "plate_normal_pred": self.plate_normal_pred,
+            "counters": np.array([self.n_plates, self.n_boundary_nuclei], dtype=np.int64),
+            "grain_G": self.G, "labels": self.labels,
+            "history": np.array([self.history[k] for k in ("step", "time_s", "martensite_fraction", "n_plates")],
+                                dtype=float).reshape(4, -1),
+        }
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        self.phi[...] = arrays["phi"]
+        self.ids[...] = arrays["ids"]
+        for name in ("parent", "Q", "plate_variant", "plate_step", "plate_aspect", "plate_sigma_N", "plate_tau",
+                     "plate_normal_pred", "labels"):
+            getattr(self, name)[...] = arrays[name]
+        self.G = np.array(arrays["grain_G"])
+        self.n_plates, self.n_boundary_nuclei = (int(v) for v in arrays["counters"])
+        h = np.asarray(arrays["history"])
+        self.history = {"step": [int(v) for v in h[0]], "time_s": list(h[1]),
+                        "martensite_fraction": list(h[2]), "n_plates": [int(v) for v in h[3]]}
+
+    def check(self) -> None:
+        super().check()
+
+    def diagnostics(self) -> dict[str, float]:
+        return {"martensite_fraction": self.martensite_fraction(), "n_plates": float(self.n_plates)}
+
+    # ----------------------------------------------------------------------------------
+    def plates(self) -> dict[str, np.ndarray]:
+        """Per-plate analysis (see :func:`mesosteel.pf.martensite_analysis.analyse_plates`)."""
+        from .martensite_analysis import analyse_plates
+
+        return analyse_plates(self)
+
+    def summary(self) -> dict:
+        t = self.plates()
+        grown = t["volume_cells"] > 0
+        out = {
+            "dt_s": float(self.dt), "dt_limit_s": float(self.dt_limit), "driving_force_scale": float(self.S),
+            "K_J_m3": float(self.K), "shear_modulus_Pa": float(self.mu), "aspect_ratio_input": float(self.aspect0),
+            "martensite_fraction": self.martensite_fraction(), "n_plates": int(self.n_plates),
+            "n_plates_grown": int(np.count_nonzero(t["volume_cells"] > 100)),
+        }
+        if grown.any():
+            ang = t["normal_angle_deg"][grown]
+            out["max_normal_angle_deg"] = float(np.nanmax(ang))
+            out["mean_measured_aspect_ratio"] = float(np.nanmean(t["aspect_ratio"][grown]))
+        return out
+
+    def tables(self) -> dict[str, dict[str, np.ndarray]]:
+        return {"plates": self.plates(),
+                "volume_fraction": {k: np.asarray(v) for k, v in self.history.items()}}

@@ -1,0 +1,148 @@
+"""Numba kernel of the martensite phase-field update (thesis Eq. 3.19 with the NOTES sign,
+driving force Eq. 3.31 per cell, the cell's id selecting its plate).
+
+Everything here works in *grid units for the gradients*: ∇φ is the difference of φ per grid
+spacing (dimensionless), as the thesis' driving force needs (NOTES); the Laplacian is
+∇²φ·Δx² and is multiplied by ε²/Δx² [J/m³] by the caller's coefficient. All energy
+coefficients are J/m³, so ``rate`` is in 1/s with the mobility in m³/(J s).
+
+Stencils
+--------
+``stencil = 0`` (isotropic, default): the D3Q27 lattice weights w₀ = 8/27 (rest),
+2/27 (6 faces), 1/54 (12 edges), 1/216 (8 corners), c_s² = 1/3:
+
+    ∇φ  ≈ (1/c_s²) Σ_e w_e e φ(x+e),        ∇²φ ≈ (2/c_s²) Σ_e w_e [φ(x+e) − φ(x)],
+
+both isotropic to leading order in the error term (no cubic lattice anisotropy at O(Δx²)).
+``stencil = 1``: 2-point central differences and the 7-point Laplacian (the thesis'
+"6-neighbour" scheme), kept to show the lattice misorientation it causes.
+
+Ids and masking
+---------------
+``ids`` (padded, ghosts −1): 0 grain boundary / domain face, 1..n_grains austenite grains,
+larger ids plates. ``parent[id]`` is the austenite grain of a plate (−1 for other ids);
+``Q[id]`` the symmetric driving-force matrix [J/m³] (xx, yy, zz, xy, xz, yz) in the sample
+frame. A plate cell sees every neighbour of another id as φ = 0 (other plates, boundaries,
+other grains act as austenite walls it cannot enter). An austenite cell joins plate p
+(``ids_new = p``) when one of its 26 neighbours belongs to p, p's parent is this grain and
+that neighbour's φ exceeds ``claim``; the neighbour with the largest φ wins.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+_W_ISO = np.zeros((3, 3, 3))
+for _a in range(3):
+    for _b in range(3):
+        for _c in range(3):
+            _n = abs(_a - 1) + abs(_b - 1) + abs(_c - 1)
+            _W_ISO[_a, _b, _c] = (8 / 27, 2 / 27, 1 / 54, 1 / 216)[_n]
+_W_ISO.setflags(write=False)
+
+
+def isotropic_weights() -> np.ndarray:
+    """D3Q27 weights w[di+1, dj+1, dk+1] (sum 1)."""
+    return _W_ISO.copy()
+
+
+@nb.njit(cache=True, inline="always")
+def _dwell(p):
+    return p * (1.0 - p) * (1.0 - 2.0 * p)
+
+
+@nb.njit(cache=True, parallel=True, fastmath=False)
+def step_kernel(phi, ids, phi_new, ids_new, dforce, parent, Q, n_grains, w,
+                stencil, a_lap, a_well, scale, mobility, dt, claim):
+    """One explicit Euler step on padded arrays.
+
+    Parameters
+    ----------
+    phi, phi_new : float64 (nx+2, ny+2, nz+2); ghosts 0
+    ids, ids_new : int64, same shape; ghosts −1
+    dforce : float64, same shape; receives the scaled driving force S·g [J/m³] (0 off plates)
+    parent : int64 (n_ids,); Q : float64 (n_ids, 6) [J/m³]
+    w : float64 (3, 3, 3) isotropic weights
+    stencil : 0 isotropic 27-point, 1 central 2-point / 7-point
+    a_lap : ε²/Δx² [J/m³]; a_well : 1/(2ω) [J/m³]; scale : S; mobility [m³/(J s)]; dt [s]
+    claim : φ a plate neighbour must exceed for an austenite cell to join the plate
+
+    Returns
+    -------
+    number of cells that changed id (joined a plate) in this step
+    """
+    nx = phi.shape[0] - 2
+    ny = phi.shape[1] - 2
+    nz = phi.shape[2] - 2
+    nclaim = np.zeros(nx + 2, dtype=np.int64)
+    for i in nb.prange(1, nx + 1):
+        loc = np.empty((3, 3, 3))
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                a = ids[i, j, k]
+                p0 = phi[i, j, k]
+                if a >= 1 and a <= n_grains:
+                    # austenite: join the plate of this grain with the largest neighbouring phi
+                    best = -1
+                    bphi = claim
+                    for di in range(-1, 2):
+                        for dj in range(-1, 2):
+                            for dk in range(-1, 2):
+                                b = ids[i + di, j + dj, k + dk]
+                                if b > n_grains and parent[b] == a:
+                                    pb = phi[i + di, j + dj, k + dk]
+                                    if pb > bphi:
+                                        bphi = pb
+                                        best = b
+                    if best < 0:
+                        phi_new[i, j, k] = p0
+                        ids_new[i, j, k] = a
+                        dforce[i, j, k] = 0.0
+                        continue
+                    a = best
+                    nclaim[i] += 1
+                ids_new[i, j, k] = a
+                if a <= n_grains:
+                    # grain boundary / face (id 0): never transforms
+                    phi_new[i, j, k] = p0
+                    dforce[i, j, k] = 0.0
+                    continue
+                # plate cell: masked neighbourhood
+                for di in range(3):
+                    for dj in range(3):
+                        for dk in range(3):
+                            if ids[i + di - 1, j + dj - 1, k + dk - 1] == a:
+                                loc[di, dj, dk] = phi[i + di - 1, j + dj - 1, k + dk - 1]
+                            else:
+                                loc[di, dj, dk] = 0.0
+                pc = loc[1, 1, 1]  # == p0 for plate cells, 0 for a cell joining now
+                if stencil == 0:
+                    gx = 0.0
+                    gy = 0.0
+                    gz = 0.0
+                    lap = 0.0
+                    for di in range(3):
+                        for dj in range(3):
+                            for dk in range(3):
+                                wv = w[di, dj, dk] * loc[di, dj, dk]
+                                gx += (di - 1) * wv
+                                gy += (dj - 1) * wv
+                                gz += (dk - 1) * wv
+                                lap += w[di, dj, dk] * (loc[di, dj, dk] - pc)
+                    gx *= 3.0
+                    gy *= 3.0
+                    gz *= 3.0
+                    lap *= 6.0
+                else:
+                    gx = 0.5 * (loc[2, 1, 1] - loc[0, 1, 1])
+                    gy = 0.5 * (loc[1, 2, 1] - loc[1, 0, 1])
+                    gz = 0.5 * (loc[1, 1, 2] - loc[1, 1, 0])
+                    lap = (loc[2, 1, 1] + loc[0, 1, 1] + loc[1, 2, 1] + loc[1, 0, 1]
+                           + loc[1, 1, 2] + loc[1, 1, 0] - 6.0 * pc)
+                g = scale * (Q[a, 0] * gx * gx + Q[a, 1] * gy * gy + Q[a, 2] * gz * gz
+                             + 2.0 * (Q[a, 3] * gx * gy + Q[a, 4] * gx * gz + Q[a, 5] * gy * gz))
+                hp = 30.0 * pc * pc * (1.0 - pc) * (1.0 - pc)
+                rate = mobility * (a_lap * lap - a_well * _dwell(pc) - hp * g)
+                phi_new[i, j, k] = pc + dt * rate
+                dforce[i, j, k] = g
+    return nclaim.sum()
