@@ -257,6 +257,7 @@ class Martensite(Model):
         self.plate_sigma_N = np.zeros(self.max_plates)
         self.plate_tau = np.zeros(self.max_plates)
         self.plate_normal_pred = np.zeros((self.max_plates, 3))
+        self.plate_centre = np.zeros((self.max_plates, 3))
         self.n_plates = 0
         self.n_boundary_nuclei = 0
 
@@ -302,10 +303,13 @@ class Martensite(Model):
         ``phase_field.gradient_bound`` per cell. The driving-term bound shrinks as 1/S.
         """
         lam_L = 52.0 / 9.0 if self.stencil == 0 else 12.0
-        # the largest |eig Q| any plate can have: bound over the 24 variants, stressed or not
-        c = np.abs(self._coefficients(np.eye(3))[0]).max()
+        # the largest |C| any plate of this case can have: every variant of every grain
+        # (the stressed coefficients depend on both through σ_N, τ and Eq. D-28)
         if np.any(self.sigma):
-            c += np.abs(np.linalg.eigvalsh(self.sigma)).max() + abs(self.K)  # stressed coefficients stay below this
+            c = max(np.abs(self._coefficients(A)[0]).max()
+                    for g in range(1, self.n_grains + 1) for A in self.variant_operators(g))
+        else:
+            c = np.abs(self._coefficients_unstressed()).max()
         q = c * np.linalg.norm(self.H, 2) ** 2 / self.a_lap
         v = 2.0 * (30.0 / 16.0) * self.S * q * self.case.phase_field.gradient_bound
         tau = min(2.0 / lam_L, 1.0 / v)
@@ -356,6 +360,7 @@ class Martensite(Model):
         self.plate_aspect[p] = r
         self.plate_sigma_N[p] = sN
         self.plate_tau[p] = t
+        self.plate_centre[p] = centre
         # the predicted normal of the unstressed plate (NOTES): eigenvector of Q with the
         # eigenvalue of smallest magnitude
         self.plate_normal_pred[p] = th.predicted_normal(th.quadratic_form(A, self._coefficients_unstressed()))
@@ -454,7 +459,7 @@ class Martensite(Model):
             "phi": self.phi, "ids": self.ids, "parent": self.parent, "Q": self.Q,
             "plate_variant": self.plate_variant, "plate_step": self.plate_step, "plate_aspect": self.plate_aspect,
             "plate_sigma_N": self.plate_sigma_N, "plate_tau": self.plate_tau,
-            "plate_normal_pred": self.plate_normal_pred,
+            "plate_normal_pred": self.plate_normal_pred, "plate_centre": self.plate_centre,
             "counters": np.array([self.n_plates, self.n_boundary_nuclei], dtype=np.int64),
             "grain_G": self.G, "labels": self.labels,
             "history": np.array([self.history[k] for k in ("step", "time_s", "martensite_fraction", "n_plates")],
@@ -465,7 +470,7 @@ class Martensite(Model):
         self.phi[...] = arrays["phi"]
         self.ids[...] = arrays["ids"]
         for name in ("parent", "Q", "plate_variant", "plate_step", "plate_aspect", "plate_sigma_N", "plate_tau",
-                     "plate_normal_pred", "labels"):
+                     "plate_normal_pred", "plate_centre", "labels"):
             getattr(self, name)[...] = arrays[name]
         self.G = np.array(arrays["grain_G"])
         self.n_plates, self.n_boundary_nuclei = (int(v) for v in arrays["counters"])

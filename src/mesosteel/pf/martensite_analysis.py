@@ -55,6 +55,8 @@ def analyse_plates(model) -> dict[str, np.ndarray]:
         "parent_grain": model.parent[model.n_grains + 1: model.n_grains + 1 + n].copy(),
         "variant": model.plate_variant[:n].copy(),
         "nucleation_step": model.plate_step[:n].copy(),
+        "nucleus_x": model.plate_centre[:n, 0].copy(), "nucleus_y": model.plate_centre[:n, 1].copy(),
+        "nucleus_z": model.plate_centre[:n, 2].copy(),
         "volume_cells": cnt.astype(np.int64),
         "volume_m3": cnt * model.dx ** 3,
         "centroid_x": mean[:, 0], "centroid_y": mean[:, 1], "centroid_z": mean[:, 2],
