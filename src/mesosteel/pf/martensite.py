@@ -117,6 +117,9 @@ class GrainsConfig(StrictModel):
     """The ``[microstructure]`` section: austenite grains (Voronoi)."""
 
     grains: int = Field(1, ge=1, description="number of austenite grains")
+    coordinates: Literal["cells", "fraction"] = Field(
+        "cells", description="unit of grain_seeds and nucleation.seeds positions: cell indices (cell i has its "
+        "centre at i) or fractions of the domain (0.5 = the centre), so that a case scales with grid.shape")
     grain_seeds: list[list[float]] | None = Field(None, description="Voronoi seed points in cell coordinates; default random")
     orientations: list[list[float]] | Literal["random"] = Field(
         "random", description="Bunge Euler angles (φ1, Φ, φ2) [rad] per grain, or 'random'")
@@ -229,7 +232,8 @@ class Martensite(Model):
         if ms.grain_seeds is not None:
             seeds = np.asarray(ms.grain_seeds, dtype=float)
             if seeds.shape != (n, 3):
-                raise CaseError(f"microstructure.grain_seeds: expected {n} points of 3 cell coordinates")
+                raise CaseError(f"microstructure.grain_seeds: expected {n} points of 3 coordinates")
+            seeds = self._to_cells(seeds)
         else:
             seeds = self.rng.random((n, 3)) * np.array(shape)
         if ms.orientations == "random":
@@ -278,6 +282,13 @@ class Martensite(Model):
         self._nucleate(0)
 
     # ----------------------------------------------------------------------------------
+    def _to_cells(self, pos) -> np.ndarray:
+        """Positions in the case's unit (microstructure.coordinates) → cell coordinates."""
+        pos = np.asarray(pos, dtype=float)
+        if self.case.microstructure.coordinates == "fraction":
+            return pos * np.array(self.grid.shape) - 0.5
+        return pos
+
     def _chemical_K(self, mat) -> float:
         if mat.carbon_mole_fraction is None:
             if mat.K_J_m3 is None:
@@ -385,7 +396,9 @@ class Martensite(Model):
         nuc = self.case.nucleation
         for s in nuc.seeds:
             if s.step == step:
-                pos = np.asarray(s.position, dtype=float)
+                pos = self._to_cells(s.position)
+                if len(pos) != 3:
+                    raise CaseError(f"nucleation.seeds.position = {s.position}: expected 3 coordinates")
                 cell = tuple(np.clip(np.rint(pos).astype(int), 0, np.array(self.grid.shape) - 1))
                 grain = int(self.labels[cell])
                 self.add_plate(pos, grain, self._choose_variant(grain, s.variant))
