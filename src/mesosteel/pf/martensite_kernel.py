@@ -74,75 +74,107 @@ def step_kernel(phi, ids, phi_new, ids_new, dforce, parent, Q, n_grains, w,
     nx = phi.shape[0] - 2
     ny = phi.shape[1] - 2
     nz = phi.shape[2] - 2
+    sy = nz + 2
+    sx = (ny + 2) * (nz + 2)
+    # flat views and neighbour tables: unsigned flat indices let Numba skip the
+    # negative-index wraparound test on every neighbour access
+    ph = phi.reshape(-1)
+    idf = ids.reshape(-1)
+    phn = phi_new.reshape(-1)
+    idn = ids_new.reshape(-1)
+    dff = dforce.reshape(-1)
+    offs = np.empty(27, dtype=np.int64)
+    wts = np.empty(27)
+    ex = np.empty(27)
+    ey = np.empty(27)
+    ez = np.empty(27)
+    m = 0
+    for di in range(-1, 2):
+        for dj in range(-1, 2):
+            for dk in range(-1, 2):
+                offs[m] = di * sx + dj * sy + dk
+                wts[m] = w[di + 1, dj + 1, dk + 1]
+                ex[m] = di
+                ey[m] = dj
+                ez[m] = dk
+                m += 1
     nclaim = np.zeros(nx + 2, dtype=np.int64)
     for i in nb.prange(1, nx + 1):
-        loc = np.empty((3, 3, 3))
         for j in range(1, ny + 1):
+            base = i * sx + j * sy
             for k in range(1, nz + 1):
-                a = ids[i, j, k]
-                p0 = phi[i, j, k]
+                c = np.uint64(base + k)
+                a = idf[c]
+                p0 = ph[c]
                 if a >= 1 and a <= n_grains:
                     # austenite: join the plate of this grain with the largest neighbouring phi
                     best = -1
                     bphi = claim
-                    for di in range(-1, 2):
-                        for dj in range(-1, 2):
-                            for dk in range(-1, 2):
-                                b = ids[i + di, j + dj, k + dk]
-                                if b > n_grains and parent[b] == a:
-                                    pb = phi[i + di, j + dj, k + dk]
-                                    if pb > bphi:
-                                        bphi = pb
-                                        best = b
+                    for m in range(27):
+                        q = np.uint64(base + k + offs[m])
+                        b = idf[q]
+                        if b > n_grains:
+                            if parent[b] == a:
+                                pb = ph[q]
+                                if pb > bphi:
+                                    bphi = pb
+                                    best = b
                     if best < 0:
-                        phi_new[i, j, k] = p0
-                        ids_new[i, j, k] = a
-                        dforce[i, j, k] = 0.0
+                        phn[c] = p0
+                        idn[c] = a
+                        dff[c] = 0.0
                         continue
                     a = best
                     nclaim[i] += 1
-                ids_new[i, j, k] = a
+                idn[c] = a
                 if a <= n_grains:
                     # grain boundary / face (id 0): never transforms
-                    phi_new[i, j, k] = p0
-                    dforce[i, j, k] = 0.0
+                    phn[c] = p0
+                    dff[c] = 0.0
                     continue
-                # plate cell: masked neighbourhood
-                for di in range(3):
-                    for dj in range(3):
-                        for dk in range(3):
-                            if ids[i + di - 1, j + dj - 1, k + dk - 1] == a:
-                                loc[di, dj, dk] = phi[i + di - 1, j + dj - 1, k + dk - 1]
-                            else:
-                                loc[di, dj, dk] = 0.0
-                pc = loc[1, 1, 1]  # == p0 for plate cells, 0 for a cell joining now
+                # plate cell: masked neighbourhood (other ids read as phi = 0)
+                pc = p0 if idf[c] == a else 0.0  # 0 for a cell joining the plate now
+                gx = 0.0
+                gy = 0.0
+                gz = 0.0
+                lap = 0.0
                 if stencil == 0:
-                    gx = 0.0
-                    gy = 0.0
-                    gz = 0.0
-                    lap = 0.0
-                    for di in range(3):
-                        for dj in range(3):
-                            for dk in range(3):
-                                wv = w[di, dj, dk] * loc[di, dj, dk]
-                                gx += (di - 1) * wv
-                                gy += (dj - 1) * wv
-                                gz += (dk - 1) * wv
-                                lap += w[di, dj, dk] * (loc[di, dj, dk] - pc)
+                    sw = 0.0
+                    for m in range(27):
+                        q = np.uint64(base + k + offs[m])
+                        if idf[q] == a:
+                            wv = wts[m] * ph[q]
+                            sw += wv
+                            gx += ex[m] * wv
+                            gy += ey[m] * wv
+                            gz += ez[m] * wv
                     gx *= 3.0
                     gy *= 3.0
                     gz *= 3.0
-                    lap *= 6.0
+                    lap = 6.0 * (sw - pc)  # sum of the weights is 1
                 else:
-                    gx = 0.5 * (loc[2, 1, 1] - loc[0, 1, 1])
-                    gy = 0.5 * (loc[1, 2, 1] - loc[1, 0, 1])
-                    gz = 0.5 * (loc[1, 1, 2] - loc[1, 1, 0])
-                    lap = (loc[2, 1, 1] + loc[0, 1, 1] + loc[1, 2, 1] + loc[1, 0, 1]
-                           + loc[1, 1, 2] + loc[1, 1, 0] - 6.0 * pc)
+                    # 2-point central gradient, 7-point Laplacian
+                    c0 = base + k
+                    q = np.uint64(c0 + sx)
+                    vxp = ph[q] if idf[q] == a else 0.0
+                    q = np.uint64(c0 - sx)
+                    vxm = ph[q] if idf[q] == a else 0.0
+                    q = np.uint64(c0 + sy)
+                    vyp = ph[q] if idf[q] == a else 0.0
+                    q = np.uint64(c0 - sy)
+                    vym = ph[q] if idf[q] == a else 0.0
+                    q = np.uint64(c0 + 1)
+                    vzp = ph[q] if idf[q] == a else 0.0
+                    q = np.uint64(c0 - 1)
+                    vzm = ph[q] if idf[q] == a else 0.0
+                    lap = vxp + vxm + vyp + vym + vzp + vzm - 6.0 * pc
+                    gx = 0.5 * (vxp - vxm)
+                    gy = 0.5 * (vyp - vym)
+                    gz = 0.5 * (vzp - vzm)
                 g = scale * (Q[a, 0] * gx * gx + Q[a, 1] * gy * gy + Q[a, 2] * gz * gz
                              + 2.0 * (Q[a, 3] * gx * gy + Q[a, 4] * gx * gz + Q[a, 5] * gy * gz))
                 hp = 30.0 * pc * pc * (1.0 - pc) * (1.0 - pc)
                 rate = mobility * (a_lap * lap - a_well * _dwell(pc) - hp * g)
-                phi_new[i, j, k] = pc + dt * rate
-                dforce[i, j, k] = g
+                phn[c] = pc + dt * rate
+                dff[c] = g
     return nclaim.sum()
