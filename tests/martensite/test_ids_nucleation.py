@@ -137,3 +137,13 @@ def test_K_from_thermodynamics_is_used(monkeypatch):
     with pytest.raises(CaseError, match="carbon_mole_fraction"):
         make_model({"grid": {"shape": [12, 12, 12]},
                     "material": {"K_J_m3": None, "carbon_mole_fraction": 0.0111}})
+
+
+def test_range_check_names_the_cell():
+    from mesosteel.errors import ModelRangeError
+
+    m = make_model({"grid": {"shape": [12, 12, 12]}})
+    m.check()
+    m.phi[3, 4, 5] = 1.5
+    with pytest.raises(ModelRangeError, match=r"phi left \[-0.1, 1.1\].*cell \(2, 3, 4\)"):
+        m.check()

@@ -45,7 +45,7 @@ from ..crystal import (
     random_orientations,
     sample_frame_operator,
 )
-from ..errors import CaseError
+from ..errors import CaseError, ModelRangeError
 from ..model import GridFrame, Model, choose_dt
 from . import martensite_theory as th
 from .grid import Grid
@@ -492,7 +492,14 @@ class Martensite(Model):
                         "martensite_fraction": list(h[2]), "n_plates": [int(v) for v in h[3]]}
 
     def check(self) -> None:
+        """Finite state, and φ within [−0.1, 1.1] (an explicit step beyond its stability
+        limit overshoots first)."""
         super().check()
+        phi = self.grid.interior(self.phi)
+        bad = (phi < -0.1) | (phi > 1.1)
+        if bad.any():
+            idx = np.unravel_index(int(np.argmax(bad)), phi.shape)
+            raise ModelRangeError("phi", idx, self.step, what="left [-0.1, 1.1]", value=float(phi[idx]))
 
     def diagnostics(self) -> dict[str, float]:
         return {"martensite_fraction": self.martensite_fraction(), "n_plates": float(self.n_plates)}
