@@ -1,0 +1,37 @@
+"""Backend selection and device arithmetic, in the ordinary (non-simulator) process."""
+from __future__ import annotations
+
+import pytest
+
+from mesosteel.errors import CaseError
+from mesosteel.gpu import cuda_status, model_class
+from mesosteel.gpu.device import peak_bandwidth
+from mesosteel.pf.allen_cahn import AllenCahn
+from mesosteel.pf.martensite import Martensite
+
+
+def test_cpu_backend_is_the_registered_model():
+    assert model_class("allen_cahn", "cpu") is AllenCahn
+    assert model_class("martensite", "cpu") is Martensite
+
+
+def test_unknown_backend_and_model_without_cuda_path_are_case_errors():
+    with pytest.raises(CaseError, match="run.backend = 'gpu'"):
+        model_class("allen_cahn", "gpu")
+    with pytest.raises(CaseError, match="cahn_hilliard.*no CUDA path"):
+        model_class("cahn_hilliard", "cuda")
+
+
+def test_cuda_backend_without_device_says_why():
+    ok, why = cuda_status()
+    if ok:
+        pytest.skip(f"CUDA usable here ({why})")
+    with pytest.raises(CaseError, match=r"run.backend = 'cuda': .*use run.backend = 'cpu'"):
+        model_class("martensite", "cuda")
+
+
+def test_peak_bandwidth_from_attributes():
+    # NVIDIA's H100 SXM5 data sheet quotes 3.35 TB/s for HBM3 at 2619 MHz on a 5120-bit
+    # bus; A100 40GB: 1555 GB/s at 1215 MHz, 5120 bit. Rounded as the data sheets round.
+    assert peak_bandwidth(2_619_000, 5120) / 1e12 == pytest.approx(3.35, abs=0.005)
+    assert peak_bandwidth(1_215_000, 5120) / 1e9 == pytest.approx(1555, abs=1)
