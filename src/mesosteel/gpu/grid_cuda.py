@@ -11,7 +11,7 @@ from __future__ import annotations
 from numba import cuda
 
 #: threads per block of the 1D launches used throughout this package
-THREADS = 256
+THREADS = 128
 
 
 def blocks(n: int) -> int:
