@@ -35,3 +35,18 @@ def test_peak_bandwidth_from_attributes():
     # bus; A100 40GB: 1555 GB/s at 1215 MHz, 5120 bit. Rounded as the data sheets round.
     assert peak_bandwidth(2_619_000, 5120) / 1e12 == pytest.approx(3.35, abs=0.005)
     assert peak_bandwidth(1_215_000, 5120) / 1e9 == pytest.approx(1555, abs=1)
+
+
+def test_benchmark_without_gpu_says_why(capsys):
+    ok, why = cuda_status()
+    if ok:
+        pytest.skip(f"CUDA usable here ({why})")
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "gpu.py"
+    spec = importlib.util.spec_from_file_location("bench_gpu", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main([]) == 2
+    assert "cannot run" in capsys.readouterr().err

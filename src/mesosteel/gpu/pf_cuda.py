@@ -190,7 +190,7 @@ def count_above(a, level: float) -> int:
     return int(out.copy_to_host()[0])
 
 
-def bytes_per_cell_martensite(stencil: int) -> int:
+def bytes_per_cell_martensite() -> int:
     """DRAM bytes a martensite step must move per cell at best (each array read or written
     once: φ, ids read; φ_new, ids_new, dforce written; float64/int64), for the bandwidth
     figure of the benchmark."""

@@ -903,10 +903,17 @@ class SPHDevice:
         model.step, model.time, model.dt, model.n_reflections = self.step, self.time, self.dt, self.n_reflections
 
     def bytes_per_step(self) -> int:
-        """DRAM bytes an ideal step moves: every particle array read and written once per
-        force evaluation (positions, velocities, 10 scalars, 3 vectors), and each
-        neighbour's position, velocity, ρ, p, c, T, m read once per cell scan (cached
-        in the ideal case: counted once)."""
-        evals = 1 if self.verlet else 2
-        per_particle = 8 * (3 + 3 + 10 + 3 * 3) * 2
-        return int(evals * per_particle * self.n)
+        """Ideal DRAM bytes of one step: every array a kernel touches read or written
+        once per particle (neighbours' data assumed served from cache), summed over the
+        kernels of a step. An estimate for the bandwidth figure of benchmarks/gpu.py."""
+        cells = 24 + (24 + 8) + (8 + 8 + 8) + 16          # bounds; cell ids; scatter; sort
+        dens = (24 + 8 + 1 + 8) if self.summation else 0  # pos, mass, kind -> rho
+        eos = (8 + 8 + 8 + 1) + 4 * 8                     # rho, u, ftype, kind -> p, c, T, s
+        rates = (24 + 24 + 5 * 8 + 8 + 1 + 8 + 8) + (24 + 8 + 8 + 24 + 8)  # own state, cid, order -> rates
+        evaluate = cells + dens + eos + rates
+        walls = (24 + 24 + 24 + 1) + (24 + 24) if (self.any_walls or self.periodic_h.any()) else 0
+        if self.verlet:
+            integ = (129 + 88) + walls + (80 + 40) + (81 + 40) + eos  # pre, walls, mid, post, final EOS
+            return int((evaluate + integ) * self.n)
+        integ = 2 * (121 + 80) + 2 * walls + eos  # half, full, their walls, final EOS
+        return int((2 * evaluate + integ) * self.n)

@@ -1,0 +1,212 @@
+"""CPU vs GPU: martensite update on 256³ and an SPH dam break with 10⁶ particles.
+
+    python3 benchmarks/gpu.py            # on a machine with an NVIDIA GPU (< 10 min)
+    python3 benchmarks/gpu.py --tiny     # tiny sizes, e.g. under NUMBA_ENABLE_CUDASIM=1
+
+For each problem: builds the CPU model, copies its initial state to the device, runs
+``--check-steps`` steps on both and reports the largest difference (they must agree to
+``--tol`` relative to each field's scale), then times ``--cpu-steps`` CPU steps and
+``--gpu-steps`` GPU steps (after one warm-up step that compiles the kernels) and prints
+cell-updates/s or particle-steps/s, the speed-up, and the achieved fraction of the GPU's
+peak memory bandwidth: ideal bytes moved per step (each array a kernel touches read or
+written once; see ``bytes_per_step`` below) / time per step / peak, peak = 2 x memory
+clock x bus width from the device attributes.
+
+Without a usable CUDA device it says why and exits with status 2. ``--json FILE`` also
+writes the figures as JSON.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from mesosteel.gpu.device import cuda_status, simulator_enabled  # noqa: E402
+
+
+def _sync():
+    from numba import cuda
+
+    cuda.synchronize()
+
+
+def _rel_diff(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    fin = np.isfinite(a) & np.isfinite(b)
+    if not np.array_equal(np.isfinite(a), np.isfinite(b)):
+        return float("inf")
+    if not fin.any():
+        return 0.0
+    return float(np.abs(a[fin] - b[fin]).max() / max(1.0, np.abs(a[fin]).max()))
+
+
+# --------------------------------------------------------------------------------------
+# martensite
+
+
+def martensite_case(n: int, seeds: int, rng_seed: int = 1) -> dict:
+    rng = np.random.default_rng(rng_seed)
+    pos = 0.2 + 0.6 * rng.random((seeds, 3))
+    return {
+        "model": "martensite", "name": f"bench_martensite_{n}", "run": {"seed": rng_seed},
+        "grid": {"shape": [n, n, n]}, "material": {"shear_modulus_Pa": 72e9},
+        "microstructure": {"grains": 1, "orientations": [[0.3, 0.5, 0.7]], "coordinates": "fraction"},
+        "nucleation": {"seeds": [{"position": list(p), "variant": int(v)}
+                                 for p, v in zip(pos, rng.integers(1, 25, seeds))]},
+        "analysis": {"record_every": 10**9},
+    }
+
+
+def bench_martensite(n, seeds, check_steps, cpu_steps, gpu_steps, tol):
+    from mesosteel.config import load_case
+    from mesosteel.gpu.models import MartensiteCuda
+    from mesosteel.gpu.pf_cuda import bytes_per_cell_martensite
+    from mesosteel.pf.martensite import Martensite
+
+    data = martensite_case(n, seeds)
+    cpu = Martensite(load_case(data))
+    gpu = MartensiteCuda(load_case(data))
+    cpu.advance(check_steps)
+    gpu.advance(check_steps)
+    diff = {"phi": _rel_diff(cpu.phi, gpu.phi), "driving_force": _rel_diff(cpu.dforce, gpu.dforce),
+            "ids_mismatch": int(np.count_nonzero(cpu.ids != gpu.ids))}
+    ok = diff["phi"] <= tol and diff["driving_force"] <= tol and diff["ids_mismatch"] == 0
+    t = time.perf_counter()
+    cpu.advance(cpu_steps)
+    t_cpu = (time.perf_counter() - t) / cpu_steps
+    gpu.advance(1)  # compiled already; one more step before timing
+    _sync()
+    t = time.perf_counter()
+    gpu.advance(gpu_steps)
+    _sync()
+    t_gpu = (time.perf_counter() - t) / gpu_steps
+    cells = cpu.grid.n_cells
+    return {"problem": f"martensite {n}^3, {seeds} plates", "cells": cells, "agree": ok, "diff": diff,
+            "cpu_s_per_step": t_cpu, "gpu_s_per_step": t_gpu,
+            "cpu_rate": cells / t_cpu, "gpu_rate": cells / t_gpu, "rate_unit": "cell-updates/s",
+            "bytes_per_step": bytes_per_cell_martensite() * cells,
+            "martensite_fraction": gpu.martensite_fraction()}
+
+
+# --------------------------------------------------------------------------------------
+# SPH dam break
+
+
+def dambreak_case(n_side: int) -> dict:
+    """Square water column a = 1 m of n_side² particles with three layers of fixed wall
+    particles, Tait water, continuity density, Verlet (as cases/sph_dambreak_square.toml)."""
+    a, dx = 1.0, 1.0 / n_side
+    w = 3 * dx
+    blocks = [{"fluid": "water", "lo_m": [0.0, 0.0], "hi_m": [a, a], "spacing_m": dx, "density_kg_m3": 1000.0,
+               "hydrostatic": True}]
+    for lo, hi in (([-w, -w], [4 * a + w, 0.0]), ([-w, 0.0], [0.0, 2 * a]), ([4 * a, 0.0], [4 * a + w, 2 * a])):
+        blocks.append({"kind": "fixed", "fluid": "water", "lo_m": lo, "hi_m": hi, "spacing_m": dx,
+                       "density_kg_m3": 1000.0})
+    return {
+        "model": "sph", "name": f"bench_dambreak_{n_side}", "run": {"seed": 0},
+        "sph": {"dimension": 2, "kernel": "cubic_spline", "h_m": 1.3 * dx, "density": "continuity",
+                "av_alpha": 0.1, "av_beta": 0.0, "record_every": 10**9},
+        "fluids": {"water": {"eos": "tait", "rho0_kg_m3": 1000.0, "gamma": 7.0, "c0_m_s": 44.3}},
+        "domain": {"lo_m": [0.0, 0.0], "hi_m": [4 * a, 2 * a], "boundary": "reflective"},
+        "gravity": {"g_m_s2": [0.0, -9.81]},
+        "block": blocks,
+    }
+
+
+def bench_sph(n_side, check_steps, cpu_steps, gpu_steps, tol):
+    from mesosteel.config import load_case
+    from mesosteel.gpu.sph_cuda import SPHDevice
+    from mesosteel.registry import get_model_class
+
+    case = load_case(dambreak_case(n_side))
+    cpu = get_model_class("sph")(case)
+    dev = SPHDevice(cpu)
+    cpu.advance(check_steps)
+    dev.advance(check_steps)
+    st = dev.to_host()
+    diff = {k: _rel_diff(getattr(cpu, k), st[k]) for k in ("pos", "vel", "rho", "u", "p")}
+    ok = all(v <= tol for v in diff.values())
+    t = time.perf_counter()
+    cpu.advance(cpu_steps)
+    t_cpu = (time.perf_counter() - t) / cpu_steps
+    dev.advance(1)
+    _sync()
+    t = time.perf_counter()
+    dev.advance(gpu_steps)
+    _sync()
+    t_gpu = (time.perf_counter() - t) / gpu_steps
+    n = cpu.n_updates  # fluid + fixed particles
+    return {"problem": f"SPH dam break, {cpu.pos.shape[0]} particles", "particles": n, "agree": ok, "diff": diff,
+            "cpu_s_per_step": t_cpu, "gpu_s_per_step": t_gpu,
+            "cpu_rate": n / t_cpu, "gpu_rate": n / t_gpu, "rate_unit": "particle-steps/s",
+            "bytes_per_step": dev.bytes_per_step()}
+
+
+# --------------------------------------------------------------------------------------
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tiny", action="store_true", help="10^3 grid and ~150 particles, one step each (tests, simulator)")
+    ap.add_argument("--pf-size", type=int, default=256, help="martensite grid cells per axis (default 256)")
+    ap.add_argument("--plates", type=int, default=8, help="martensite nuclei (default 8)")
+    ap.add_argument("--sph-side", type=int, default=1000, help="water column particles per side (default 1000: 10^6)")
+    ap.add_argument("--check-steps", type=int, default=3, help="steps run on both and compared (default 3)")
+    ap.add_argument("--cpu-steps", type=int, default=3, help="timed CPU steps (default 3)")
+    ap.add_argument("--gpu-steps", type=int, default=30, help="timed GPU steps (default 30)")
+    ap.add_argument("--tol", type=float, default=1e-10, help="largest relative CPU/GPU difference accepted")
+    ap.add_argument("--skip", choices=["pf", "sph"], action="append", default=[], help="leave a problem out")
+    ap.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    a = ap.parse_args(argv)
+    if a.tiny:
+        a.pf_size, a.plates, a.sph_side, a.check_steps, a.cpu_steps, a.gpu_steps = 10, 1, 5, 1, 1, 1
+    ok, why = cuda_status()
+    if not ok:
+        print(f"benchmarks/gpu.py: cannot run: {why}. Needs an NVIDIA GPU with a CUDA 12 driver and "
+              "pip install 'mesosteel[cuda]' (or NUMBA_ENABLE_CUDASIM=1 with --tiny to exercise the code).",
+              file=sys.stderr)
+        return 2
+    import numba
+
+    peak, dev_name = None, why
+    if not simulator_enabled():
+        from mesosteel.gpu.device import device_info
+
+        info = device_info()
+        peak, dev_name = info.peak_bandwidth_Bps, f"{info.name} (cc {info.compute_capability[0]}.{info.compute_capability[1]}, " \
+                                                  f"{info.memory_clock_khz / 1e3:.0f} MHz x {info.bus_width_bit} bit)"
+    print(f"device: {dev_name}; peak bandwidth: {'n/a' if peak is None else f'{peak / 1e9:.0f} GB/s'}; "
+          f"CPU: {numba.get_num_threads()} Numba threads")
+    results = []
+    if "pf" not in a.skip:
+        results.append(bench_martensite(a.pf_size, a.plates, a.check_steps, a.cpu_steps, a.gpu_steps, a.tol))
+    if "sph" not in a.skip:
+        try:
+            import mesosteel.sph  # noqa: F401
+        except ImportError:
+            print("SPH: skipped (mesosteel.sph is not installed in this tree)")
+        else:
+            results.append(bench_sph(a.sph_side, a.check_steps, a.cpu_steps, a.gpu_steps, a.tol))
+    for r in results:
+        r["speedup"] = r["cpu_s_per_step"] / r["gpu_s_per_step"]
+        r["bandwidth_fraction"] = None if peak is None else r["bytes_per_step"] / r["gpu_s_per_step"] / peak
+        bw = "n/a" if peak is None else f"{100 * r['bandwidth_fraction']:.1f} % of peak"
+        print(f"{r['problem']}: agree={r['agree']} (max rel. diff {max(v for v in r['diff'].values()):.2e})\n"
+              f"  CPU {r['cpu_rate']:.3e} {r['rate_unit']} ({r['cpu_s_per_step'] * 1e3:.1f} ms/step)\n"
+              f"  GPU {r['gpu_rate']:.3e} {r['rate_unit']} ({r['gpu_s_per_step'] * 1e3:.2f} ms/step), "
+              f"speed-up {r['speedup']:.1f}x, memory bandwidth {bw} "
+              f"({r['bytes_per_step'] / r['gpu_s_per_step'] / 1e9:.1f} GB/s achieved)")
+    if a.json:
+        a.json.write_text(json.dumps({"device": dev_name, "peak_bandwidth_Bps": peak, "results": results},
+                                     indent=2, default=float))
+    return 0 if all(r["agree"] for r in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
