@@ -120,3 +120,27 @@ def test_martensite_cuda_output_and_restart_mid_run():
 def test_count_above_matches_numpy():
     a = np.random.default_rng(3).random((7, 6, 9))
     assert count_above(cuda.to_device(a), 0.5) == int(np.count_nonzero(a[1:-1, 1:-1, 1:-1] > 0.5))
+
+
+def test_dispatch_picks_the_cuda_models():
+    from mesosteel.gpu import model_class
+
+    assert model_class("martensite", "cuda") is MartensiteCuda
+    assert model_class("allen_cahn", "cuda") is AllenCahnCuda
+
+
+def test_driver_run_with_backend_cuda(tmp_path):
+    """Through mesosteel.run once the lead has wired run.backend (see docs/gpu.md)."""
+    from mesosteel.config import RunConfig
+
+    if "backend" not in RunConfig.model_fields:
+        pytest.skip("run.backend is not wired into RunConfig/driver yet (hook listed in docs/parts/gpu-decisions.md)")
+    import mesosteel
+
+    data = _martensite_case()
+    data["run"] = {"seed": 2, "steps": 4, "output_every": 2, "previews": "none"}
+    cpu = mesosteel.run(data, out=tmp_path / "cpu")
+    data["run"]["backend"] = "cuda"
+    gpu = mesosteel.run(data, out=tmp_path / "cuda")
+    assert gpu["martensite_fraction"] == cpu["martensite_fraction"]
+    assert gpu["n_plates"] == cpu["n_plates"]
