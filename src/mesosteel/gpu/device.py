@@ -84,3 +84,16 @@ def device_info() -> DeviceInfo:
         bus_width_bit=int(d.GLOBAL_MEMORY_BUS_WIDTH),
         multiprocessors=int(d.MULTIPROCESSOR_COUNT),
     )
+
+
+def check_device_memory(nbytes: int, key: str, fix: str) -> None:
+    """CaseError if ``nbytes`` do not fit in 90 % of the GPU's free memory (no check in
+    the simulator, whose "device" arrays are host arrays)."""
+    if simulator_enabled():
+        return
+    from numba import cuda
+
+    free, _total = cuda.current_context().get_memory_info()
+    if nbytes > 0.9 * free:
+        raise CaseError(f"{key}: the CUDA backend needs {nbytes / 2**30:.2f} GiB of GPU memory, "
+                        f"{free / 2**30:.2f} GiB are free; {fix}")

@@ -23,7 +23,7 @@ import numpy as np
 from ..pf.allen_cahn import AllenCahn
 from ..pf.martensite import Martensite
 from ..pf.verification import bm7_source
-from .device import require_cuda
+from .device import check_device_memory, require_cuda
 
 
 def _cuda():
@@ -89,6 +89,8 @@ class AllenCahnCuda(_Resident, AllenCahn):
     def __init__(self, case):
         require_cuda()
         super().__init__(case)
+        check_device_memory(8 * (2 * int(np.prod(self.grid.padded_shape)) + self._src.size), "grid.shape",
+                            "reduce grid.shape or use run.backend = 'cpu'")
         self._dev = {}
         self._push()
         cuda = _cuda()
@@ -154,6 +156,9 @@ class MartensiteCuda(_Resident, Martensite):
     def __init__(self, case):
         require_cuda()
         super().__init__(case)
+        # phi, ids, dforce and the second buffers of phi and ids (8 bytes each per cell)
+        check_device_memory(8 * 5 * int(np.prod(self.grid.padded_shape)), "grid.shape",
+                            "reduce grid.shape or use run.backend = 'cpu'")
         cuda = _cuda()
         self._dev = {}
         self._push()

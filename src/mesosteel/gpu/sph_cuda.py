@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numba import cuda
 
-from .device import simulator_enabled
+from .device import check_device_memory, simulator_enabled
 from .grid_cuda import THREADS, blocks
 
 PI = math.pi
@@ -790,6 +790,8 @@ class SPHDevice:
         self.periodic_h = np.asarray(m.periodic, np.bool_)
         self.any_walls = bool(m.reflective.any() or m.segments.shape[0])
         self.step, self.time, self.dt = m.step, m.time, m.dt
+        # state (5 vectors, 9 scalars), work (4 vectors, 4 scalars), cells (~4 int64)
+        check_device_memory(8 * n * (5 * 3 + 9 + 4 * 3 + 4 + 4), "block", "use fewer particles (larger spacing_m)")
         td = cuda.to_device
         self.d = {k: td(np.ascontiguousarray(getattr(m, k))) for k in self.STATE}
         self.d["kind"] = td(np.ascontiguousarray(m.kind))
