@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -26,6 +27,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+# the small launches (cell-list scans, --tiny sizes) are deliberate: no occupancy warnings
+os.environ.setdefault("NUMBA_CUDA_LOW_OCCUPANCY_WARNINGS", "0")
 
 from mesosteel.gpu.device import cuda_status, simulator_enabled  # noqa: E402
 
@@ -178,9 +181,15 @@ def main(argv=None) -> int:
     if not simulator_enabled():
         from mesosteel.gpu.device import device_info
 
-        info = device_info()
-        peak, dev_name = info.peak_bandwidth_Bps, f"{info.name} (cc {info.compute_capability[0]}.{info.compute_capability[1]}, " \
-                                                  f"{info.memory_clock_khz / 1e3:.0f} MHz x {info.bus_width_bit} bit)"
+        try:
+            info = device_info()
+        except Exception as exc:  # an attribute the driver no longer reports
+            dev_name = f"{why} (memory clock / bus width not readable: {exc}; bandwidth fraction n/a)"
+        else:
+            cc = info.compute_capability
+            peak = info.peak_bandwidth_Bps
+            dev_name = (f"{info.name} (cc {cc[0]}.{cc[1]}, {info.multiprocessors} SMs, "
+                        f"{info.memory_clock_khz / 1e3:.0f} MHz x {info.bus_width_bit} bit)")
     print(f"device: {dev_name}; peak bandwidth: {'n/a' if peak is None else f'{peak / 1e9:.0f} GB/s'}; "
           f"CPU: {numba.get_num_threads()} Numba threads")
     results = []

@@ -28,6 +28,7 @@ the step is adaptive) and the requested output come back to the host.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from numba import cuda
@@ -336,9 +337,12 @@ class DeviceCells:
         nchunk = min(_SCAN_CHUNKS, ntot)
         csize = (ntot + nchunk - 1) // nchunk
         part = cuda.device_array(nchunk, np.int64)
-        _scan_chunks[blocks(nchunk), THREADS](self.start, ntot, csize, part)
-        _scan_parts[1, _SCAN_CHUNKS](part)
-        _scan_apply[blocks(nchunk), THREADS](self.start, ntot, csize, part)
+        with warnings.catch_warnings():
+            # the chunk scans are small launches by design (at most 1024 threads)
+            warnings.filterwarnings("ignore", message="Grid size .* under-utilization")
+            _scan_chunks[blocks(nchunk), THREADS](self.start, ntot, csize, part)
+            _scan_parts[1, _SCAN_CHUNKS](part)
+            _scan_apply[blocks(nchunk), THREADS](self.start, ntot, csize, part)
         fill = cuda.device_array(ntot, np.int64)
         _copy[blocks(ntot), THREADS](fill, self.start)  # fill[c] = start[c], c < ntot
         self.order = cuda.device_array(n, np.int64)
