@@ -70,7 +70,7 @@ def _alpha(code, h, dim):
     return 21.0 / (16.0 * PI * h * h * h)
 
 
-@cuda.jit(device=True)
+@cuda.jit(device=True, inline=True)
 def kernel_w(code, r, h, dim):
     """W(r, h) [1/m^dim] of kernel ``code`` (Eqs 4.26–4.28, Wendland C2)."""
     al = _alpha(code, h, dim)
@@ -106,7 +106,7 @@ def kernel_w(code, r, h, dim):
     return al * a * a * a * a * (4.0 * s + 1.0)
 
 
-@cuda.jit(device=True)
+@cuda.jit(device=True, inline=True)
 def kernel_dwdr(code, r, h, dim):
     """dW/dr [1/m^(dim+1)] of kernel ``code`` (Eqs 4.29–4.31 as coded on the CPU)."""
     al = _alpha(code, h, dim)
