@@ -42,7 +42,7 @@ def _kernels():
         ("fill_x", G._fill_x, (F3, i, f, f)), ("fill_y", G._fill_y, (F3, i, f, f)), ("fill_z", G._fill_z, (F3, i, f, f)),
         ("allen_cahn", P._allen_cahn, (F3, F3, f, f, f, f, f, f, f, F3, b)),
         ("martensite", P._martensite, (F3, I3, F3, I3, F3, I1, F2, i, F3, i, f, f, f, f, f, f, I1)),
-        ("count_above", P._count_above, (F3, f, I1)),
+        ("count_above", P._count_above, (F3, f, I1)), ("count_bad", P._count_bad, (F3, f, f, I1)),
         ("bounds", S._bounds, (F2, i, F1, F1)),
         ("cell_ids", S._cell_ids, (F2, f, f, f, f, f, f, i, i, i, I1, I1)),
         ("scan_chunks", S._scan_chunks, (I1, i, i, I1)), ("scan_parts", S._scan_parts, (I1,)),

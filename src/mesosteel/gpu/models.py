@@ -111,6 +111,16 @@ class AllenCahnCuda(_Resident, AllenCahn):
         super().load_state_arrays(arrays)
         self._where = "host"
 
+    def check(self) -> None:
+        """NaN/Inf check on the device; only a failing state is copied back (so that the
+        CPU model's check names the cell)."""
+        if self._where == "device":
+            from .pf_cuda import count_bad
+
+            if count_bad(self._dev["phi"]) == 0:
+                return
+        super().check()
+
     def _advance(self, nsteps: int) -> None:
         from .grid_cuda import fill_ghosts_device
         from .pf_cuda import allen_cahn_step_device
@@ -187,6 +197,20 @@ class MartensiteCuda(_Resident, Martensite):
     def load_state_arrays(self, arrays) -> None:
         super().load_state_arrays(arrays)
         self._where = "host"
+
+    def check(self) -> None:
+        """φ finite and within [−0.1, 1.1], driving force finite — counted on the device;
+        the host tables (Q, plate data: small, written on the host) checked on the host.
+        Only a failing state is copied back, for the CPU model's message naming the cell."""
+        if self._dev is None or self._where != "device":
+            return super().check()
+        from .pf_cuda import count_bad
+
+        if count_bad(self._dev["phi"], -0.1, 1.1) or count_bad(self._dev["dforce"]):
+            return super().check()
+        for name, a in vars(self).items():
+            if isinstance(a, np.ndarray) and a.dtype.kind == "f" and not np.isfinite(a).all():
+                return super().check()
 
     def martensite_fraction(self) -> float:
         if self._dev is None or self._where == "host":

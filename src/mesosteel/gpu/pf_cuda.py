@@ -16,6 +16,7 @@ contiguous axis); work item t ↦ (i, j, k) = (t // (ny nz), (t // nz) % ny, t %
 """
 from __future__ import annotations
 
+import math
 
 import numpy as np
 from numba import cuda
@@ -190,6 +191,35 @@ def count_above(a, level: float) -> int:
     return int(out.copy_to_host()[0])
 
 
+@cuda.jit
+def _count_bad(a, lo, hi, out):
+    """out[0] += interior cells that are not finite or outside [lo, hi] (per (i, j) row)."""
+    nx = a.shape[0] - 2
+    ny = a.shape[1] - 2
+    nz = a.shape[2] - 2
+    t = cuda.grid(1)
+    if t >= nx * ny:
+        return
+    i = t // ny + 1
+    j = t % ny + 1
+    m = 0
+    for k in range(1, nz + 1):
+        v = a[i, j, k]
+        if not (math.isfinite(v) and v >= lo and v <= hi):
+            m += 1
+    if m:
+        cuda.atomic.add(out, 0, m)
+
+
+def count_bad(a, lo: float = -math.inf, hi: float = math.inf) -> int:
+    """Interior cells of the padded device array ``a`` that are NaN/Inf or outside
+    [lo, hi]: the driver's periodic check without copying the field back."""
+    out = cuda.to_device(np.zeros(1, dtype=np.int64))
+    nx, ny = a.shape[0] - 2, a.shape[1] - 2
+    _count_bad[blocks(nx * ny), THREADS](a, float(lo), float(hi), out)
+    return int(out.copy_to_host()[0])
+
+
 def bytes_per_cell_martensite() -> int:
     """DRAM bytes a martensite step must move per cell at best (each array read or written
     once: φ, ids read; φ_new, ids_new, dforce written; float64/int64), for the bandwidth
@@ -202,4 +232,4 @@ def bytes_per_cell_allen_cahn() -> int:
     return 8 * 2
 
 
-__all__ = ["allen_cahn_step_device", "martensite_step_device", "count_above"]
+__all__ = ["allen_cahn_step_device", "martensite_step_device", "count_above", "count_bad"]

@@ -144,3 +144,26 @@ def test_driver_run_with_backend_cuda(tmp_path):
     gpu = mesosteel.run(data, out=tmp_path / "cuda")
     assert gpu["martensite_fraction"] == cpu["martensite_fraction"]
     assert gpu["n_plates"] == cpu["n_plates"]
+
+
+def test_check_on_device_copies_only_a_bad_state():
+    from mesosteel.errors import ModelRangeError
+
+    gpu = MartensiteCuda(load_case(_martensite_case()))
+    gpu.advance(1)
+    gpu.check()
+    assert gpu._where == "device"  # a good state stays on the device
+    phi = gpu._dev["phi"].copy_to_host()
+    phi[3, 4, 5] = 1.5  # out of [-0.1, 1.1]
+    gpu._dev["phi"].copy_to_device(phi)
+    with pytest.raises(ModelRangeError) as err:
+        gpu.check()
+    assert "(2, 3, 4)" in str(err.value)  # interior (0-based) index of padded [3, 4, 5]
+    ac = AllenCahnCuda(load_case(_ac_case([8, 8, 8], "periodic")))
+    ac.advance(1)
+    ac.check()
+    phi = ac._dev["phi"].copy_to_host()
+    phi[2, 2, 2] = np.nan
+    ac._dev["phi"].copy_to_device(phi)
+    with pytest.raises(ModelRangeError):
+        ac.check()
