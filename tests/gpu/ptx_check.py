@@ -50,8 +50,9 @@ def _kernels():
         ("sort_cells", S._sort_cells, (I1, I1, i)),
         ("neighbour_counts", S._neighbour_counts, (F2,) + cells + (I1,)),
         ("summation_density", S._summation_density, (F2, F1, K1) + cells + (i, f, i, F1)),
-        ("eos", S._eos, (F1, F1, I1, K1, I1, F1, F1, F1, F1, F1, F1, F1, F1, F1)),
-        ("rates", S._rates, (F2, F2, F1, F1, F1, F1, F1, I1, K1) + cells
+        ("eos", S._eos, (F1, F1, I1, K1, I1, F1, F1, F1, F1, F1, F1, F1, F1, F1, F1)),
+        ("xsph_velocity", S._xsph_velocity, (F2, F2, F1, F1, K1) + cells + (i, f, i, f, b, F2)),
+        ("rates", S._rates, (F2, F2, F2, F1, F1, F1, F1, F1, I1, K1) + cells
          + (i, f, i, f, f, f, f, f, F1, f, f, f, b, b, F2, F1, F1, F2, F1)),
         ("dt_limits", S._dt_limits, (f, F1, F1, F2, F1, I1, K1, F1, F1, f, f, F1)),
         ("verlet_pre", S._verlet_pre, (K1, F2, F2, F2, F1, F1, F1, F1, F2, f, f, b, F2, F1, F1, F2, F2)),

@@ -453,7 +453,7 @@ def summation_density(pos, mass, kind, cells: DeviceCells, kcode: int, h: float,
 
 
 @cuda.jit
-def _eos(rho, u, ftype, kind, code, gamma, rho0, b, chi, cv, p, c, T, s):
+def _eos(rho, u, ftype, kind, code, gamma, rho0, b, chi, cv, pmin, p, c, T, s):
     i = cuda.grid(1)
     if i >= rho.shape[0] or kind[i] == 2:
         return
@@ -467,14 +467,14 @@ def _eos(rho, u, ftype, kind, code, gamma, rho0, b, chi, cv, p, c, T, s):
         s[i] = cv[f] * math.log(p[i] / rho[i] ** g) if p[i] > 0.0 else -math.inf
     else:
         x = rho[i] / rho0[f]
-        p[i] = b[f] * (x ** g - 1.0) + chi[f]
+        p[i] = max(b[f] * (x ** g - 1.0) + chi[f], pmin[f])  # Tait, clipped at the floor
         c[i] = math.sqrt(g * b[f] / rho0[f] * x ** (g - 1.0))
         T[i] = u[i] / cv[f]
         s[i] = cv[f] * math.log(T[i]) if T[i] > 0.0 else 0.0
 
 
 @cuda.jit
-def _rates(pos, vel, mass, rho, p, c, T, ftype, kind, radius, length, periodic, ncell, cid, start, order,
+def _rates(pos, vel, vcont, mass, rho, p, c, T, ftype, kind, radius, length, periodic, ncell, cid, start, order,
            kcode, h, dim, alpha, beta, g0, g1, g2, conductivity, lj_d, lj_r0, xsph_eps, wall_friction, energy,
            acc, dudt, drhodt, dvx, phimax):
     i = cuda.grid(1)
@@ -566,7 +566,8 @@ def _rates(pos, vel, mass, rho, p, c, T, ftype, kind, radius, length, periodic, 
                         az -= mj * term * gz
                         vdotg = vx * gx + vy * gy + vz * gz
                         du += mj * (pi_r2 + 0.5 * visc) * vdotg
-                        dr += mj / rhobar * vdotg
+                        dr += mj / rhobar * ((vcont[i, 0] - vcont[j, 0]) * gx + (vcont[i, 1] - vcont[j, 1]) * gy
+                                             + (vcont[i, 2] - vcont[j, 2]) * gz)
                         kj = conductivity[ftype[j]]
                         if ki > 0.0 and kj > 0.0:
                             kij = 4.0 * ki * kj / (ki + kj)
@@ -598,6 +599,68 @@ def _rates(pos, vel, mass, rho, p, c, T, ftype, kind, radius, length, periodic, 
     dvx[i, 1] = xy
     dvx[i, 2] = xz
     phimax[i] = pm
+
+
+@cuda.jit
+def _xsph_velocity(pos, vel, mass, rho, kind, radius, length, periodic, ncell, cid, start, order, kcode, h, dim,
+                   xsph_eps, wall_friction, out):
+    """XSPH velocity ṽ_i = v_i + ε Σ_j (m_j/ρ̄_ij)(v_j − v_i) W_ij (Eq. 4.57; virtual
+    neighbours with v = 0 when wall friction is on), as
+    :func:`mesosteel.sph.equations.xsph_velocity`; fixed and virtual particles keep v."""
+    i = cuda.grid(1)
+    n = pos.shape[0]
+    if i >= n:
+        return
+    ox = vel[i, 0]
+    oy = vel[i, 1]
+    oz = vel[i, 2]
+    if kind[i] == 0:
+        r2max = radius * radius
+        nx = ncell[0] if ncell[0] < 3 else 3
+        ny = ncell[1] if ncell[1] < 3 else 3
+        nz = ncell[2] if ncell[2] < 3 else 3
+        cz = cid[i] % ncell[2]
+        cy = (cid[i] // ncell[2]) % ncell[1]
+        cx = cid[i] // (ncell[2] * ncell[1])
+        for a in range(nx):
+            kx = _axis_cell(cx, a, ncell[0], periodic[0])
+            if kx < 0:
+                continue
+            for b in range(ny):
+                ky = _axis_cell(cy, b, ncell[1], periodic[1])
+                if ky < 0:
+                    continue
+                for c in range(nz):
+                    kz = _axis_cell(cz, c, ncell[2], periodic[2])
+                    if kz < 0:
+                        continue
+                    cell = (kx * ncell[1] + ky) * ncell[2] + kz
+                    for s in range(start[cell], start[cell + 1]):
+                        j = order[s]
+                        if j == i:
+                            continue
+                        dx = _min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+                        dy = _min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+                        dz = _min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+                        r2 = dx * dx + dy * dy + dz * dz
+                        if not r2 < r2max:
+                            continue
+                        if kind[j] == 2 and not wall_friction:
+                            continue
+                        wij = kernel_w(kcode, math.sqrt(r2), h, dim)
+                        if kind[j] == 2:
+                            fac = xsph_eps * mass[i] / rho[i] * wij
+                            ox -= fac * vel[i, 0]
+                            oy -= fac * vel[i, 1]
+                            oz -= fac * vel[i, 2]
+                        else:
+                            fac = xsph_eps * mass[j] / (0.5 * (rho[i] + rho[j])) * wij
+                            ox += fac * (vel[j, 0] - vel[i, 0])
+                            oy += fac * (vel[j, 1] - vel[i, 1])
+                            oz += fac * (vel[j, 2] - vel[i, 2])
+    out[i, 0] = ox
+    out[i, 1] = oy
+    out[i, 2] = oz
 
 
 @cuda.jit
@@ -803,6 +866,8 @@ class SPHDevice:
         f = m.fluids
         self.fl = {k: td(np.ascontiguousarray(getattr(f, k))) for k in ("code", "gamma", "rho0", "b", "chi", "cv",
                                                                           "conductivity")}
+        # Tait pressure floor per fluid (−inf: none)
+        self.fl["pmin"] = td(np.ascontiguousarray(getattr(f, "pmin", np.full(f.code.size, -np.inf)), dtype=float))
         self.lo_d, self.hi_d = td(self.box_lo), td(self.box_hi)
         self.length_d = td(np.asarray(m.length, float))
         self.periodic_d = td(self.periodic_h)
@@ -814,7 +879,7 @@ class SPHDevice:
         self._reflections0 = int(m.n_reflections)
         self.cells = None
         # work arrays
-        self.w = {k: cuda.device_array((n, 3)) for k in ("vh", "old", "new", "vp")}
+        self.w = {k: cuda.device_array((n, 3)) for k in ("vh", "old", "new", "vp", "vcont")}
         self.w.update({k: cuda.device_array(n) for k in ("uh", "rh", "up", "rp")})
 
     # ----------------------------------------------------------------------------------
@@ -829,9 +894,16 @@ class SPHDevice:
         if self.summation:
             summation_density(pos, d["mass"], d["kind"], cl, self.kcode, self.h, self.dim, rho)
         self._launch(_eos, rho, u, d["ftype"], d["kind"], fl["code"], fl["gamma"], fl["rho0"], fl["b"], fl["chi"],
-                     fl["cv"], d["p"], d["c"], d["T"], d["s"])
+                     fl["cv"], fl["pmin"], d["p"], d["c"], d["T"], d["s"])
+        vcont = vel
+        if not self.summation and self.xsph > 0.0:
+            # continuity with the XSPH velocity (§4.7), as the CPU model
+            vcont = self.w["vcont"]
+            self._launch(_xsph_velocity, pos, vel, d["mass"], rho, d["kind"], cl.radius, cl.length, cl.periodic,
+                         cl.ncell, cl.cid, cl.start, cl.order, self.kcode, self.h, self.dim, self.xsph, self.friction,
+                         vcont)
         g = self.gravity
-        self._launch(_rates, pos, vel, d["mass"], rho, d["p"], d["c"], d["T"], d["ftype"], d["kind"], cl.radius,
+        self._launch(_rates, pos, vel, vcont, d["mass"], rho, d["p"], d["c"], d["T"], d["ftype"], d["kind"], cl.radius,
                      cl.length, cl.periodic, cl.ncell, cl.cid, cl.start, cl.order, self.kcode, self.h, self.dim,
                      self.alpha, self.beta, g[0], g[1], g[2], fl["conductivity"], self.lj_d, self.lj_r0, self.xsph,
                      self.friction, self.energy, d["acc"], d["dudt"], d["drhodt"], d["dvx"], d["phimax"])
@@ -882,7 +954,7 @@ class SPHDevice:
             d["rho"], w["rp"] = w["rp"], d["rho"]
         fl = self.fl
         L(_eos, d["rho"], d["u"], d["ftype"], d["kind"], fl["code"], fl["gamma"], fl["rho0"], fl["b"], fl["chi"],
-          fl["cv"], d["p"], d["c"], d["T"], d["s"])
+          fl["cv"], fl["pmin"], d["p"], d["c"], d["T"], d["s"])
 
     def advance(self, nsteps: int) -> None:
         """``nsteps`` steps (Δt fixed, or adaptive from the device state)."""

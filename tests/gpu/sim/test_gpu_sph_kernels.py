@@ -35,7 +35,8 @@ def build(data):
 
 def dambreak_2d(n=6):
     """Water column with fixed-particle walls, a virtual-particle obstacle with friction,
-    a reflective segment, XSPH, continuity density and the Verlet integrator."""
+    a reflective segment, XSPH (also in the continuity equation), continuity density, a
+    zero pressure floor and the Verlet integrator."""
     a, dx = 1.0, 1.0 / n
     w = 3 * dx
     blocks = [{"fluid": "water", "lo_m": [0.0, 0.0], "hi_m": [a, a], "spacing_m": dx, "density_kg_m3": 1000.0,
@@ -47,7 +48,8 @@ def dambreak_2d(n=6):
         "model": "sph", "name": "t", "run": {"seed": 0},
         "sph": {"dimension": 2, "kernel": "cubic_spline", "h_m": 1.3 * dx, "density": "continuity",
                 "av_alpha": 0.1, "av_beta": 0.0, "xsph_epsilon": 0.3},
-        "fluids": {"water": {"eos": "tait", "rho0_kg_m3": 1000.0, "gamma": 7.0, "c0_m_s": 44.3}},
+        "fluids": {"water": {"eos": "tait", "rho0_kg_m3": 1000.0, "gamma": 7.0, "c0_m_s": 44.3,
+                             "min_pressure_Pa": 0.0}},
         "domain": {"lo_m": [0.0, 0.0], "hi_m": [2 * a, a + 0.5], "boundary": "reflective"},
         "gravity": {"g_m_s2": [0.0, -9.81]},
         "virtual": {"D_m2_s2": 20.0, "friction": True},
