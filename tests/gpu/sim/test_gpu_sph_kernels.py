@@ -146,3 +146,34 @@ def test_walls_match_cpu_reflect_and_wrap():
     assert int(hits.copy_to_host()[0]) == nref
     assert np.abs(d_new.copy_to_host() - new).max() <= TOL
     assert np.abs(d_vel.copy_to_host() - vel).max() <= TOL * np.abs(vel).max()
+
+
+def test_sph_model_cuda_backend_matches_cpu_model():
+    """SPHCuda through the CPU model's own loop: records every 2 steps, a shortened last
+    step at sph.end_time_s, frames, summary and a restart from state_arrays."""
+    from mesosteel.gpu import model_class
+    from mesosteel.gpu.sph_model import SPHCuda
+
+    assert model_class("sph", "cuda") is SPHCuda
+    data = dambreak_2d()
+    probe = build(data)
+    data["sph"].update(record_every=2, end_time_s=2.5 * probe.dt)
+    cpu, gpu = build(data), SPHCuda(load_case(data))
+    cpu.advance(2)
+    gpu.advance(2)
+    saved = {k: np.array(v) for k, v in gpu.state_arrays().items()}
+    cpu.advance(2)  # the third step is shortened to land on end_time_s, the fourth does nothing
+    gpu.advance(2)
+    assert gpu.stopped and cpu.stopped and gpu.time == cpu.time
+    for k in SPHDevice.STATE:
+        assert _close(getattr(cpu, k), getattr(gpu, k)), k
+    assert np.allclose(np.array(cpu.series), np.array(gpu.series), rtol=TOL, atol=0)
+    fc, fg = cpu.frame(), gpu.frame()
+    for k, v in fc.attributes.items():
+        assert _close(v, fg.attributes[k]), k
+    assert gpu.summary()["reflections"] == cpu.summary()["reflections"]
+    again = SPHCuda(load_case(data))
+    again.load_state_arrays(saved)
+    again.step, again.time = 2, float(np.array(gpu.series)[1, 1])
+    again.advance(2)
+    assert _close(cpu.pos, again.pos) and _close(cpu.vel, again.vel)
