@@ -100,7 +100,8 @@ def test_cell_list_finds_the_cpu_neighbours(make):
         assert np.array_equal(sl, np.flatnonzero(cid == c))
 
 
-@pytest.mark.parametrize("make,steps", [(dambreak_2d, 2), (periodic_gas_3d, 1)], ids=["dambreak-2d", "periodic-gas-3d"])
+# the 2D dam break is stepped through the model in test_sph_model_cuda_backend_matches_cpu_model
+@pytest.mark.parametrize("make,steps", [(periodic_gas_3d, 1)], ids=["periodic-gas-3d"])
 def test_sph_device_steps_match_cpu(make, steps):
     cpu = build(make())
     dev = SPHDevice(build(make()))
