@@ -61,7 +61,7 @@ def _kernels():
         ("pc_half", S._pc_half, (K1, F2, F2, F2, F1, F1, F1, F1, F2, f, b, F2, F2, F1, F1)),
         ("pc_full", S._pc_full, (K1, F2, F2, F2, F2, F1, F1, F1, F1, F2, f, b, F2, F2, F1, F1)),
         ("copy", S._copy, (I1, I1)),
-        ("walls", S._walls, (F2, F2, F2, K1, b, F1, F1, B1, F2, i, I1, F1, B1)),
+        ("walls", S._walls, (F2, F2, F2, K1, b, F1, F1, B1, F2, i, b, I1, F1, B1)),
     ]
 
 

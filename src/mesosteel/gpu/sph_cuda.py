@@ -770,21 +770,30 @@ def _copy(out, x):
 
 
 @cuda.jit
-def _walls(pos_new, pos_old, vel, kind, walls, lo, hi, reflective, segments, nseg, hits, length, periodic):
+def _walls(pos_new, pos_old, vel, kind, walls, lo, hi, reflective, segments, nseg, mirror, hits, length, periodic):
     """Reflective walls (box faces, 2D segments) as :func:`mesosteel.sph.boundaries.reflect`
-    when ``walls``, then the periodic wrap of :func:`~mesosteel.sph.boundaries.wrap_periodic`
-    (both per particle, so one kernel does both in the CPU's order)."""
+    when ``walls`` — back to the previous position, or with ``mirror`` to the mirror image
+    across the wall — then the periodic wrap of
+    :func:`~mesosteel.sph.boundaries.wrap_periodic` (both per particle, so one kernel does
+    both in the CPU's order)."""
     i = cuda.grid(1)
     if i >= pos_new.shape[0]:
         return
     if walls and kind[i] == 0:
         back = False
+        mirrored = False
         for a in range(3):
             if reflective[a]:
                 if pos_new[i, a] < lo[a] or pos_new[i, a] > hi[a]:
+                    # mirror only if the particle moves outwards
                     if (pos_new[i, a] < lo[a] and vel[i, a] < 0.0) or (pos_new[i, a] > hi[a] and vel[i, a] > 0.0):
                         vel[i, a] = -vel[i, a]
-                    back = True
+                    if mirror:
+                        wall = lo[a] if pos_new[i, a] < lo[a] else hi[a]
+                        pos_new[i, a] = 2.0 * wall - pos_new[i, a]
+                        mirrored = True
+                    else:
+                        back = True
         px = pos_old[i, 0]
         py = pos_old[i, 1]
         qx = pos_new[i, 0] - px
@@ -794,22 +803,32 @@ def _walls(pos_new, pos_old, vel, kind, walls, lo, hi, reflective, segments, nse
             ay = segments[sg, 1]
             sx = segments[sg, 2] - ax
             sy = segments[sg, 3] - ay
-            den = qx * sy - qy * sx
-            if den == 0.0:
+            ln = math.sqrt(sx * sx + sy * sy)
+            nx = -sy / ln
+            ny = sx / ln
+            d_old = (px - ax) * nx + (py - ay) * ny
+            d_new = (pos_new[i, 0] - ax) * nx + (pos_new[i, 1] - ay) * ny
+            # a crossing starts strictly on one side and ends on the line or beyond it
+            if not ((d_old > 0.0 and d_new <= 0.0) or (d_old < 0.0 and d_new >= 0.0)):
                 continue
-            wx = ax - px
-            wy = ay - py
-            t = (wx * sy - wy * sx) / den
-            uu = (wx * qy - wy * qx) / den
-            if 0.0 <= t <= 1.0 and 0.0 <= uu <= 1.0:
-                ln = math.sqrt(sx * sx + sy * sy)
-                nx = -sy / ln
-                ny = sx / ln
-                vn = vel[i, 0] * nx + vel[i, 1] * ny
-                if vn * (qx * nx + qy * ny) > 0.0:
-                    vel[i, 0] -= 2.0 * vn * nx
-                    vel[i, 1] -= 2.0 * vn * ny
+            t = d_old / (d_old - d_new)
+            cx = px + t * qx - ax
+            cy = py + t * qy - ay
+            u = (cx * sx + cy * sy) / (ln * ln)
+            if u < 0.0 or u > 1.0:
+                continue
+            vn = vel[i, 0] * nx + vel[i, 1] * ny
+            if vn * (qx * nx + qy * ny) > 0.0:  # mirror the component towards the segment
+                vel[i, 0] -= 2.0 * vn * nx
+                vel[i, 1] -= 2.0 * vn * ny
+            if mirror:
+                pos_new[i, 0] -= 2.0 * d_new * nx
+                pos_new[i, 1] -= 2.0 * d_new * ny
+                mirrored = True
+            else:
                 back = True
+        if mirrored and not back:
+            cuda.atomic.add(hits, 0, 1)
         if back:
             for a in range(3):
                 pos_new[i, a] = pos_old[i, a]
@@ -856,6 +875,7 @@ class SPHDevice:
         self.box_lo, self.box_hi = np.array(m.lo, float), np.array(m.hi, float)
         self.periodic_h = np.asarray(m.periodic, np.bool_)
         self.any_walls = bool(m.reflective.any() or m.segments.shape[0])
+        self.mirror = getattr(m.case.domain, "reflection", "previous") == "mirror"
         self.step, self.time, self.dt = m.step, m.time, m.dt
         # state (5 vectors, 9 scalars), work (4 vectors, 4 scalars), cells (~4 int64)
         check_device_memory(8 * n * (5 * 3 + 9 + 4 * 3 + 4 + 4), "block", "use fewer particles (larger spacing_m)")
@@ -920,7 +940,7 @@ class SPHDevice:
     def _boundaries(self, new, old, vel) -> None:
         if self.any_walls or self.periodic_h.any():
             self._launch(_walls, new, old, vel, self.d["kind"], self.any_walls, self.lo_d, self.hi_d,
-                         self.reflective_d, self.segments_d, self.n_segments, self.hits, self.length_d,
+                         self.reflective_d, self.segments_d, self.n_segments, self.mirror, self.hits, self.length_d,
                          self.periodic_d)
 
     def _step(self, dt: float) -> None:

@@ -120,10 +120,12 @@ def test_sph_device_steps_match_cpu(make, steps):
     assert dev.n_reflections == cpu.n_reflections
 
 
-def test_walls_match_cpu_reflect_and_wrap():
+@pytest.mark.parametrize("mirror", [False, True], ids=["back", "mirror"])
+def test_walls_match_cpu_reflect_and_wrap(mirror):
     """Random steps from inside a box, a third leaving it or crossing one of two
-    segments: reflected positions, mirrored velocities, counts and periodic wraps equal
-    the CPU's (copies, sign flips and one reflection formula: exact up to rounding)."""
+    segments, back to the old position or mirrored across the wall: positions,
+    velocities, counts and periodic wraps equal the CPU's (copies, sign flips and one
+    reflection formula: exact up to rounding)."""
     rng = np.random.default_rng(5)
     n = 120
     lo, hi = np.array([0.0, 0.0, 0.0]), np.array([1.0, 2.0, 0.0])
@@ -139,9 +141,9 @@ def test_walls_match_cpu_reflect_and_wrap():
     d_new, d_old, d_vel = cuda.to_device(new), cuda.to_device(old), cuda.to_device(vel)
     hits = cuda.to_device(np.zeros(1, np.int64))
     sph_cuda._walls[blocks(n), THREADS](d_new, d_old, d_vel, cuda.to_device(kind), True, cuda.to_device(lo),
-                                        cuda.to_device(hi), cuda.to_device(reflective), cuda.to_device(segs), 2, hits,
-                                        cuda.to_device(length), cuda.to_device(periodic))
-    nref = boundaries.reflect(new, old, vel, kind, lo, hi, reflective, segs)
+                                        cuda.to_device(hi), cuda.to_device(reflective), cuda.to_device(segs), 2,
+                                        mirror, hits, cuda.to_device(length), cuda.to_device(periodic))
+    nref = boundaries.reflect(new, old, vel, kind, lo, hi, reflective, segs, mirror)
     boundaries.wrap_periodic(new, lo, length, periodic)
     assert nref > 10  # the random steps do hit walls and segments
     assert int(hits.copy_to_host()[0]) == nref
