@@ -1,0 +1,174 @@
+"""Cell-linked neighbour lists (rebuilt every step), with periodic images, in O(N).
+
+Particles are binned into cubic cells at least one support radius wide and sorted by
+cell with a counting sort (O(N + cells)); each particle then scans the 3^d cells around
+its own. The result is a compressed neighbour list: the neighbours of particle ``i`` are
+``indices[offsets[i]:offsets[i+1]]`` (the particle itself excluded), every pair with
+``|r_i − r_j| < radius`` under the minimum-image convention on periodic axes.
+
+Positions are (N, 3) float64 arrays; unused dimensions are zero and get one cell.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, inline="always")
+def min_image(d, length, periodic):
+    """Displacement component ``d`` [m] folded to the nearest periodic image."""
+    if periodic:
+        if d > 0.5 * length:
+            d -= length
+        elif d < -0.5 * length:
+            d += length
+    return d
+
+
+@nb.njit(cache=True)
+def _bin(pos, lo, cell, ncell):
+    n = pos.shape[0]
+    ntot = ncell[0] * ncell[1] * ncell[2]
+    cid = np.empty(n, np.int64)
+    for i in range(n):
+        c = np.empty(3, np.int64)
+        for a in range(3):
+            k = int(np.floor((pos[i, a] - lo[a]) / cell[a]))
+            if k < 0:
+                k = 0
+            elif k >= ncell[a]:
+                k = ncell[a] - 1
+            c[a] = k
+        cid[i] = (c[0] * ncell[1] + c[1]) * ncell[2] + c[2]
+    # counting sort by cell
+    start = np.zeros(ntot + 1, np.int64)
+    for i in range(n):
+        start[cid[i] + 1] += 1
+    for c in range(ntot):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[fill[cid[i]]] = i
+        fill[cid[i]] += 1
+    return cid, start, order
+
+
+@nb.njit(cache=True, inline="always")
+def _axis_cells(c, ncell, periodic, out):
+    """Cells along one axis around cell ``c``: writes them to ``out``, returns how many."""
+    if ncell < 3:
+        for k in range(ncell):
+            out[k] = k
+        return ncell
+    m = 0
+    for d in range(-1, 2):
+        k = c + d
+        if k < 0 or k >= ncell:
+            if not periodic:
+                continue
+            k %= ncell
+        out[m] = k
+        m += 1
+    return m
+
+
+@nb.njit(cache=True, parallel=True)
+def _scan(pos, radius, length, periodic, ncell, cid, start, order, offsets, indices, count_only):
+    n = pos.shape[0]
+    r2max = radius * radius
+    counts = np.zeros(n, np.int64)
+    for i in nb.prange(n):
+        cz = cid[i] % ncell[2]
+        cy = (cid[i] // ncell[2]) % ncell[1]
+        cx = cid[i] // (ncell[2] * ncell[1])
+        xs = np.empty(3, np.int64)
+        ys = np.empty(3, np.int64)
+        zs = np.empty(3, np.int64)
+        nx = _axis_cells(cx, ncell[0], periodic[0], xs)
+        ny = _axis_cells(cy, ncell[1], periodic[1], ys)
+        nz = _axis_cells(cz, ncell[2], periodic[2], zs)
+        m = 0
+        base = 0 if count_only else offsets[i]
+        for a in range(nx):
+            for b in range(ny):
+                for c in range(nz):
+                    cell = (xs[a] * ncell[1] + ys[b]) * ncell[2] + zs[c]
+                    for s in range(start[cell], start[cell + 1]):
+                        j = order[s]
+                        if j == i:
+                            continue
+                        dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+                        dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+                        dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+                        if dx * dx + dy * dy + dz * dz < r2max:
+                            if not count_only:
+                                indices[base + m] = j
+                            m += 1
+        counts[i] = m
+    return counts
+
+
+@dataclass
+class NeighbourList:
+    """Compressed neighbour list: neighbours of ``i`` are ``indices[offsets[i]:offsets[i+1]]``."""
+
+    offsets: np.ndarray
+    indices: np.ndarray
+    radius: float
+
+    def of(self, i: int) -> np.ndarray:
+        return self.indices[self.offsets[i]:self.offsets[i + 1]]
+
+    @property
+    def n_pairs(self) -> int:
+        return int(self.indices.size)
+
+
+def neighbour_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np.ndarray,
+                   periodic: np.ndarray) -> NeighbourList:
+    """All pairs closer than ``radius`` [m].
+
+    Parameters
+    ----------
+    pos : (N, 3) float64 positions [m]; on periodic axes inside ``[box_lo, box_hi)``.
+    radius : search radius [m] (the kernel support).
+    box_lo, box_hi : (3,) box corners [m]; used on periodic axes (elsewhere the cells
+        cover the particles' bounding box).
+    periodic : (3,) bool, periodic axes. A periodic axis must be at least 2 radii long.
+    """
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    periodic = np.asarray(periodic, dtype=np.bool_)
+    n = pos.shape[0]
+    lo = np.empty(3)
+    length = np.zeros(3)
+    ncell = np.ones(3, np.int64)
+    cell = np.ones(3)
+    for a in range(3):
+        if periodic[a]:
+            lo[a], length[a] = box_lo[a], box_hi[a] - box_lo[a]
+            if length[a] < 2 * radius:
+                raise ValueError(f"periodic axis {a} is {length[a]:g} m long, shorter than 2 x the support {radius:g} m")
+            ncell[a] = max(1, int(length[a] // radius))
+            cell[a] = length[a] / ncell[a]
+        else:
+            lo[a] = pos[:, a].min() if n else 0.0
+            ext = (pos[:, a].max() - lo[a]) if n else 0.0
+            ncell[a] = max(1, int(ext // radius) + 1)
+            cell[a] = radius
+    # keep the cell table O(N) for sparse clouds
+    while ncell.prod() > 8 * n + 1024:
+        for a in range(3):
+            if ncell[a] > 1:
+                ncell[a] = max(1, ncell[a] // 2)
+                cell[a] = (length[a] / ncell[a]) if periodic[a] else cell[a] * 2.0
+    cid, start, order = _bin(pos, lo, cell, ncell)
+    dummy = np.zeros(1, np.int64)
+    counts = _scan(pos, radius, length, periodic, ncell, cid, start, order, dummy, dummy, True)
+    offsets = np.zeros(n + 1, np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    indices = np.empty(offsets[-1], np.int64)
+    _scan(pos, radius, length, periodic, ncell, cid, start, order, offsets, indices, False)
+    return NeighbourList(offsets, indices, float(radius))
