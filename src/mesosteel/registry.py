@@ -11,6 +11,7 @@ import importlib
 MODELS: dict[str, str] = {
     "allen_cahn": "mesosteel.pf.allen_cahn:AllenCahn",
     "cahn_hilliard": "mesosteel.pf.cahn_hilliard:CahnHilliard",
+    "sph": "mesosteel.sph.model:SPH",
 }
 
 

@@ -1,0 +1,93 @@
+"""Boundaries (thesis §4.9).
+
+- ``periodic``: positions are wrapped into the box; the neighbour search uses minimum
+  images (:mod:`.neighbours`).
+- ``reflective``: a fluid particle that leaves the box (or crosses a reflective obstacle
+  segment) during a step is put back to its position at the start of the step and the
+  velocity component normal to the wall is mirrored (§4.9). No energy is lost.
+- ``virtual``: rows of virtual particles (kind 2, ``fluid_type = -1``) repel fluid
+  particles with the Lennard-Jones force of Eq. 4.58 (see :mod:`.equations`); they can
+  also act as friction through XSPH averaging with zero velocity (Fig. 4.12).
+- ``none``: open (vacuum) boundaries.
+
+Obstacles are 2D line segments (walls, walls with gaps, ramps) given in the case file.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, parallel=True)
+def wrap_periodic(pos, lo, length, periodic):
+    """Fold positions into ``[lo, lo + length)`` on periodic axes."""
+    for i in nb.prange(pos.shape[0]):
+        for a in range(3):
+            if periodic[a]:
+                x = pos[i, a] - lo[a]
+                x -= length[a] * np.floor(x / length[a])
+                if x >= length[a]:
+                    x = 0.0
+                pos[i, a] = lo[a] + x
+
+
+@nb.njit(cache=True, inline="always")
+def _cross(ax, ay, bx, by):
+    return ax * by - ay * bx
+
+
+@nb.njit(cache=True, parallel=True)
+def reflect(pos_new, pos_old, vel, kind, lo, hi, reflective, segments):
+    """Reflective walls: box faces on ``reflective`` axes and the 2D ``segments`` (rows of
+    x0, y0, x1, y1 [m]). A fluid particle whose step leaves the box or crosses a segment
+    goes back to ``pos_old`` and its normal velocity is mirrored in ``vel``. Returns the
+    number of reflections."""
+    n = pos_new.shape[0]
+    hits = np.zeros(n, np.int64)
+    for i in nb.prange(n):
+        if kind[i] != 0:
+            continue
+        back = False
+        for a in range(3):
+            if reflective[a]:
+                if pos_new[i, a] < lo[a] or pos_new[i, a] > hi[a]:
+                    # mirror only if the particle moves outwards
+                    if (pos_new[i, a] < lo[a] and vel[i, a] < 0.0) or (pos_new[i, a] > hi[a] and vel[i, a] > 0.0):
+                        vel[i, a] = -vel[i, a]
+                    back = True
+        px, py = pos_old[i, 0], pos_old[i, 1]
+        qx, qy = pos_new[i, 0] - px, pos_new[i, 1] - py
+        for s in range(segments.shape[0]):
+            ax, ay = segments[s, 0], segments[s, 1]
+            sx, sy = segments[s, 2] - ax, segments[s, 3] - ay
+            den = _cross(qx, qy, sx, sy)
+            if den == 0.0:
+                continue
+            wx, wy = ax - px, ay - py
+            t = _cross(wx, wy, sx, sy) / den
+            u = _cross(wx, wy, qx, qy) / den
+            if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
+                ln = np.sqrt(sx * sx + sy * sy)
+                nx, ny = -sy / ln, sx / ln
+                vn = vel[i, 0] * nx + vel[i, 1] * ny
+                # mirror the component towards the segment
+                if vn * (qx * nx + qy * ny) > 0.0:
+                    vel[i, 0] -= 2.0 * vn * nx
+                    vel[i, 1] -= 2.0 * vn * ny
+                back = True
+        if back:
+            for a in range(3):
+                pos_new[i, a] = pos_old[i, a]
+            hits[i] = 1
+    return hits.sum()
+
+
+def segment_points(start: np.ndarray, end: np.ndarray, spacing: float) -> np.ndarray:
+    """Points every ``spacing`` [m] along a segment, both ends included: (M, 3)."""
+    start = np.asarray(start, float)
+    end = np.asarray(end, float)
+    n = max(1, int(np.ceil(np.linalg.norm(end - start) / spacing)))
+    t = np.linspace(0.0, 1.0, n + 1)
+    pts = np.zeros((n + 1, 3))
+    pts[:, : start.size] = start + t[:, None] * (end - start)
+    return pts

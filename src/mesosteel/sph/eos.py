@@ -1,0 +1,67 @@
+"""Equations of state, per fluid type.
+
+``ideal_gas`` (Eq. 4.60)
+    P = (γ − 1) ρ U, sound speed c = sqrt(γ (γ − 1) U).
+``tait`` (Eq. 4.59, with the background pressure χ)
+    P = b ((ρ/ρ₀)^γ − 1) + χ, c = sqrt(γ b / ρ₀ (ρ/ρ₀)^(γ−1)); b = c₀² ρ₀ / γ (Eq. 4.54)
+    when the reference sound speed c₀ is given instead of b.
+
+Temperature is T = U / c_v for both (for a Tait fluid U includes the reversible
+compression work, so T is a bookkeeping temperature). Entropy per unit mass is
+s = c_v ln(P/ρ^γ) for the ideal gas (P/ρ^γ is constant along adiabats) and
+c_v ln(T / 1 K) for the Tait fluid.
+
+Parameters travel to the kernels as arrays indexed by ``fluid_type``: ``code``
+(0 ideal gas, 1 Tait), ``gamma``, ``rho0`` [kg/m^3], ``b`` [Pa], ``chi`` [Pa],
+``cv`` [J/(kg K)], ``conductivity`` [W/(m K)].
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+IDEAL_GAS, TAIT = 0, 1
+
+
+@dataclass
+class FluidTable:
+    """Per-fluid parameters, one entry per fluid type (index = ``fluid_type``)."""
+
+    names: list[str]
+    code: np.ndarray
+    gamma: np.ndarray
+    rho0: np.ndarray
+    b: np.ndarray
+    chi: np.ndarray
+    cv: np.ndarray
+    conductivity: np.ndarray
+
+
+@nb.njit(cache=True, parallel=True)
+def eos_kernel(rho, u, ftype, kind, code, gamma, rho0, b, chi, cv, p, c, T, s):
+    """Fill pressure ``p`` [Pa], sound speed ``c`` [m/s], temperature ``T`` [K] and entropy
+    ``s`` [J/(kg K)] from density and internal energy (virtual particles, kind 2, skipped)."""
+    for i in nb.prange(rho.shape[0]):
+        if kind[i] == 2:
+            continue
+        f = ftype[i]
+        g = gamma[f]
+        if code[f] == 0:
+            ui = max(u[i], 0.0)
+            p[i] = (g - 1.0) * rho[i] * ui
+            c[i] = np.sqrt(g * (g - 1.0) * ui)
+            T[i] = u[i] / cv[f]
+            s[i] = cv[f] * np.log(p[i] / rho[i] ** g) if p[i] > 0.0 else -np.inf
+        else:
+            x = rho[i] / rho0[f]
+            p[i] = b[f] * (x**g - 1.0) + chi[f]
+            c[i] = np.sqrt(g * b[f] / rho0[f] * x ** (g - 1.0))
+            T[i] = u[i] / cv[f]
+            s[i] = cv[f] * np.log(T[i]) if T[i] > 0.0 else 0.0
+
+
+def tait_density(pressure_Pa: np.ndarray, rho0: float, b: float, chi: float, gamma: float) -> np.ndarray:
+    """Inverse of Eq. 4.59: density [kg/m^3] at pressure ``pressure_Pa``."""
+    return rho0 * ((np.asarray(pressure_Pa) - chi) / b + 1.0) ** (1.0 / gamma)

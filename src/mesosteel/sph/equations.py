@@ -1,0 +1,179 @@
+"""The SPH particle equations (thesis §4.2, §4.5–4.7, App. B), as Numba pair loops over a
+compressed neighbour list (see :mod:`.neighbours`).
+
+Particle kinds: 0 fluid, 1 fixed (takes part in every sum, does not move), 2 virtual
+(boundary particles: only Lennard-Jones repulsion, Eq. 4.58, and optionally XSPH friction).
+
+Equations, for fluid/fixed particles i and neighbours j (∇W = ∇_i W_ij, r = r_i − r_j):
+
+- summation density, Eq. 4.5: ρ_i = Σ_j m_j W_ij (self term included);
+- continuity, Eq. 4.21: dρ_i/dt = ρ_i Σ_j (m_j/ρ̄_ij) v_ij·∇W;
+- momentum, Eqs 4.11, 4.25 with Monaghan's viscosity (Eq. 4.51, 0.01h² in the
+  denominator of φ as NOTES prescribes):
+  dv_i/dt = −Σ_j m_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij) ∇W + g;
+- internal energy, Eq. 4.13 with the velocity divergence of Eq. B.4 and viscous heating:
+  dU_i/dt = Σ_j m_j (P_i/ρ_i² + Π_ij/2) v_ij·∇W, which conserves Σ m (v²/2 + U) exactly
+  together with the momentum equation;
+- heat conduction, Eq. 4.76 (Cleary–Monaghan form, sign such that heat flows from hot to
+  cold): dU_i/dt += Σ_j m_j 4K_iK_j/(K_i+K_j) (T_i − T_j) r·∇W / (ρ_iρ_j (r² + 0.01h²));
+- XSPH, Eq. 4.57: δv_i = ε Σ_j (m_j/ρ̄_ij) (v_j − v_i) W_ij (virtual neighbours count
+  with v = 0 when wall friction is on);
+- Lennard-Jones repulsion from virtual particles, Eq. 4.58, per unit mass:
+  D ((r₀/r)¹² − (r₀/r)⁶) r / r² for r < r₀.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from .kernels import kernel_dwdr, kernel_w
+from .neighbours import min_image
+
+
+@nb.njit(cache=True, parallel=True)
+def summation_density(pos, mass, kind, offsets, idx, length, periodic, kcode, h, dim, rho):
+    """Eq. 4.5 into ``rho`` for fluid and fixed particles (virtual ones keep theirs)."""
+    w0 = kernel_w(kcode, 0.0, h, dim)
+    for i in nb.prange(pos.shape[0]):
+        if kind[i] == 2:
+            continue
+        s = mass[i] * w0
+        for k in range(offsets[i], offsets[i + 1]):
+            j = idx[k]
+            if kind[j] == 2:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+            s += mass[j] * kernel_w(kcode, np.sqrt(dx * dx + dy * dy + dz * dz), h, dim)
+        rho[i] = s
+
+
+@nb.njit(cache=True, parallel=True)
+def rates(pos, vel, mass, rho, p, c, T, ftype, kind, offsets, idx, length, periodic,
+          kcode, h, dim, alpha, beta, gravity, conductivity, lj_d, lj_r0, xsph_eps, wall_friction,
+          acc, dudt, drhodt, dvx, phimax):
+    """Right-hand sides of the momentum, energy and continuity equations, the XSPH velocity
+    correction and max |φ_ij| per particle (for the time step, Eq. 4.56)."""
+    n = pos.shape[0]
+    eta2 = 0.01 * h * h
+    for i in nb.prange(n):
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        du = 0.0
+        dr = 0.0
+        xx = 0.0
+        xy = 0.0
+        xz = 0.0
+        pm = 0.0
+        if kind[i] != 2:
+            fi = ftype[i]
+            pi_r2 = p[i] / (rho[i] * rho[i])
+            ki = conductivity[fi]
+            for k in range(offsets[i], offsets[i + 1]):
+                j = idx[k]
+                dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+                dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+                dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+                r2 = dx * dx + dy * dy + dz * dz
+                r = np.sqrt(r2)
+                if r == 0.0:
+                    continue
+                if kind[j] == 2:
+                    if kind[i] == 0 and r < lj_r0:
+                        q2 = (lj_r0 * lj_r0) / r2
+                        q6 = q2 * q2 * q2
+                        f = lj_d * (q6 * q6 - q6) / r2
+                        ax += f * dx
+                        ay += f * dy
+                        az += f * dz
+                    if wall_friction and xsph_eps > 0.0:
+                        wij = kernel_w(kcode, r, h, dim)
+                        fac = xsph_eps * mass[i] / rho[i] * wij
+                        xx -= fac * vel[i, 0]
+                        xy -= fac * vel[i, 1]
+                        xz -= fac * vel[i, 2]
+                    continue
+                f = kernel_dwdr(kcode, r, h, dim) / r
+                gx = f * dx
+                gy = f * dy
+                gz = f * dz
+                vx = vel[i, 0] - vel[j, 0]
+                vy = vel[i, 1] - vel[j, 1]
+                vz = vel[i, 2] - vel[j, 2]
+                vdotr = vx * dx + vy * dy + vz * dz
+                rhobar = 0.5 * (rho[i] + rho[j])
+                visc = 0.0
+                if vdotr < 0.0:
+                    phi = h * vdotr / (r2 + eta2)
+                    cbar = 0.5 * (c[i] + c[j])
+                    visc = (-alpha * cbar * phi + beta * phi * phi) / rhobar
+                    if -phi > pm:
+                        pm = -phi
+                mj = mass[j]
+                term = pi_r2 + p[j] / (rho[j] * rho[j]) + visc
+                ax -= mj * term * gx
+                ay -= mj * term * gy
+                az -= mj * term * gz
+                vdotg = vx * gx + vy * gy + vz * gz
+                du += mj * (pi_r2 + 0.5 * visc) * vdotg
+                dr += mj / rhobar * vdotg
+                kj = conductivity[ftype[j]]
+                if ki > 0.0 and kj > 0.0:
+                    kij = 4.0 * ki * kj / (ki + kj)
+                    du += mj * kij * (T[i] - T[j]) * (dx * gx + dy * gy + dz * gz) / (rho[i] * rho[j] * (r2 + eta2))
+                if xsph_eps > 0.0:
+                    wij = kernel_w(kcode, r, h, dim)
+                    fac = xsph_eps * mj / rhobar * wij
+                    xx -= fac * vx
+                    xy -= fac * vy
+                    xz -= fac * vz
+            if kind[i] == 0:
+                ax += gravity[0]
+                ay += gravity[1]
+                az += gravity[2]
+            else:
+                ax = 0.0
+                ay = 0.0
+                az = 0.0
+                xx = 0.0
+                xy = 0.0
+                xz = 0.0
+            dr *= rho[i]
+        acc[i, 0] = ax
+        acc[i, 1] = ay
+        acc[i, 2] = az
+        dudt[i] = du
+        drhodt[i] = dr
+        dvx[i, 0] = xx
+        dvx[i, 1] = xy
+        dvx[i, 2] = xz
+        phimax[i] = pm
+
+
+@nb.njit(cache=True)
+def time_step_limits(h, c, phimax, acc, rho, ftype, kind, cv, conductivity, alpha, beta):
+    """The three limits of Eqs 4.55–4.56 (before the safety factors): sound/viscosity
+    ``h/(c + 0.6(αc + β max φ))`` and force ``sqrt(h/|f|)`` over moving fluid particles,
+    and heat conduction ``ρ c_v h² / K`` over all conducting particles [s]. ``inf`` when
+    a limit does not apply."""
+    dt1 = np.inf
+    dt2 = np.inf
+    dt3 = np.inf
+    for i in range(c.shape[0]):
+        if kind[i] == 2:
+            continue
+        f = ftype[i]
+        k = conductivity[f]
+        if k > 0.0:
+            dt3 = min(dt3, rho[i] * cv[f] * h * h / k)
+        if kind[i] != 0:
+            continue
+        den = c[i] + 0.6 * (alpha * c[i] + beta * phimax[i])
+        if den > 0.0:
+            dt1 = min(dt1, h / den)
+        a = np.sqrt(acc[i, 0] ** 2 + acc[i, 1] ** 2 + acc[i, 2] ** 2)
+        if a > 0.0:
+            dt2 = min(dt2, np.sqrt(h / a))
+    return dt1, dt2, dt3

@@ -1,0 +1,615 @@
+"""The SPH model (registered as ``"sph"``): case schema, particle set-up, time stepping.
+
+Case layout (every key is documented in the Config classes below; see docs/sph.md)::
+
+    model = "sph"
+    [run]            steps, output_every, dt (optional: fixed step; default adaptive)
+    [sph]            dimension, kernel, h_m, density, integrator, av_alpha, av_beta, ...
+    [fluids.water]   eos = "tait", rho0_kg_m3, gamma, c0_m_s | b_Pa, chi_Pa, cv_J_kgK, ...
+    [domain]         lo_m, hi_m, boundary = "none" | "periodic" | "reflective" (or per axis)
+    [[block]]        lattice of particles: lo_m, hi_m, spacing_m, density_kg_m3, fluid, ...
+    [[obstacle]]     2D wall segment: start_m, end_m, boundary = "reflective" | "virtual"
+    [virtual]        Lennard-Jones parameters of virtual particles (Eq. 4.58)
+    [gravity]        g_m_s2 = [0, -9.81]
+    [report]         column_width_m (Martin & Moyce scaling of the surge front)
+
+Time integration (``sph.integrator``):
+
+``verlet`` (default)
+    kick–drift–kick velocity Verlet, one force evaluation per step: half kick of v and U
+    with the rates at t_n, drift with the half-step velocity (+ XSPH), boundaries, rates at
+    t_{n+1} from predicted v, U (and ρ with continuity), second half kick. Second order.
+``predictor_corrector``
+    midpoint rule (Monaghan 1989): a half step with the rates at t_n, rates at the half
+    step, then the full step from t_n with those rates. Two force evaluations per step.
+
+The time step is adaptive (Eqs 4.55–4.56) unless ``run.dt`` is given:
+Δt = min(λ₁ Δt₁, λ₂ Δt₂, λ₃ Δt₃) with Δt₁ = min h/(c + 0.6(α c + β max φ)),
+Δt₂ = min sqrt(h/|f|) (the thesis prints h/|f|, which is not a time; Monaghan 1992 has the
+square root) and the heat-conduction limit Δt₃ = min ρ c_v h²/K, λ₃ = 0.1.
+"""
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from ..config import CaseBase, StrictModel
+from ..errors import CaseError
+from ..model import Model, ParticleFrame, check_memory, choose_dt
+from . import boundaries, eos, equations
+from .kernels import KERNELS
+from .neighbours import neighbour_list
+
+FLUID, FIXED, VIRTUAL = 0, 1, 2
+Boundary = Literal["none", "periodic", "reflective"]
+
+
+# ======================================================================================
+# case schema
+
+
+class SPHSection(StrictModel):
+    """The ``[sph]`` section: discretisation and numerical options."""
+
+    dimension: Literal[1, 2, 3] = Field(description="spatial dimension (1, 2 or 3)")
+    kernel: str = Field("cubic_spline", description="smoothing kernel: lucy, cubic_spline, hyperbolic_spline, wendland_c2")
+    h_m: float = Field(gt=0, description="smoothing length h [m] (support: h for lucy, 2h for the others)")
+    density: Literal["summation", "continuity"] = Field(
+        "summation", description="density from the summation (Eq. 4.5) or the continuity equation (Eq. 4.21)")
+    integrator: Literal["verlet", "predictor_corrector"] = Field(
+        "verlet", description="second-order time integrator")
+    av_alpha: float = Field(1.0, ge=0, description="artificial viscosity α_Π (Eq. 4.51) [-]")
+    av_beta: float = Field(2.0, ge=0, description="artificial viscosity β_Π (Eq. 4.51) [-]")
+    xsph_epsilon: float = Field(0.0, ge=0, lt=1, description="XSPH averaging ε (Eq. 4.57) [-]; 0 = off")
+    energy: bool = Field(True, description="evolve the internal energy (Eq. 4.13)")
+    cfl: float = Field(0.4, gt=0, le=1, description="λ₁ of Eq. 4.56 (sound speed / viscosity limit) [-]")
+    force_cfl: float = Field(0.25, gt=0, le=1, description="λ₂ of Eq. 4.56 (force limit) [-]")
+    end_time_s: float | None = Field(
+        None, gt=0, description="stop the physics at this time [s]: the last step is shortened to land on it "
+        "and later steps leave the state unchanged")
+    record_every: int = Field(10, ge=1, description="steps between entries of the energy / surge-front series")
+
+    @field_validator("kernel")
+    @classmethod
+    def _kernel(cls, v):
+        if v not in KERNELS:
+            raise ValueError(f"unknown kernel; expected one of {sorted(KERNELS)}")
+        return v
+
+
+class FluidConfig(StrictModel):
+    """A ``[fluids.<name>]`` section: equation of state and thermal parameters."""
+
+    eos: Literal["ideal_gas", "tait"] = Field(description="ideal_gas (Eq. 4.60) or tait (Eq. 4.59)")
+    gamma: float = Field(1.4, gt=1, description="γ: heat-capacity ratio (ideal gas) or Tait exponent [-]")
+    rho0_kg_m3: float = Field(1000.0, gt=0, description="Tait reference density ρ₀ [kg/m^3]")
+    b_Pa: float | None = Field(None, gt=0, description="Tait stiffness b [Pa]")
+    c0_m_s: float | None = Field(None, gt=0, description="Tait reference sound speed c₀ [m/s]; b = c₀² ρ₀/γ (Eq. 4.54)")
+    chi_Pa: float = Field(0.0, description="Tait background pressure χ [Pa]")
+    cv_J_kgK: float = Field(1.0, gt=0, description="specific heat at constant volume c_v [J/(kg K)]; T = U/c_v")
+    conductivity_W_mK: float = Field(0.0, ge=0, description="heat conductivity K [W/(m K)] (Eq. 4.76); 0 = off")
+
+    @model_validator(mode="after")
+    def _tait(self):
+        if self.eos == "tait" and (self.b_Pa is None) == (self.c0_m_s is None):
+            raise ValueError("a tait fluid needs exactly one of b_Pa or c0_m_s")
+        return self
+
+    def stiffness_Pa(self) -> float:
+        if self.eos != "tait":
+            return 0.0
+        return self.b_Pa if self.b_Pa is not None else self.c0_m_s**2 * self.rho0_kg_m3 / self.gamma
+
+
+class DomainConfig(StrictModel):
+    """The ``[domain]`` section: the box and its boundaries."""
+
+    lo_m: list[float] = Field(description="lower box corner [m], one entry per dimension")
+    hi_m: list[float] = Field(description="upper box corner [m], one entry per dimension")
+    boundary: Boundary | list[Boundary] = Field(
+        "none", description="none, periodic or reflective; one for all axes or a list per axis")
+
+
+class HotSpot(StrictModel):
+    """A Gaussian temperature excess A exp(−|x − x₀|²/(2σ²)) added to a block."""
+
+    center_m: list[float] = Field(description="centre x₀ [m]")
+    sigma_m: float = Field(gt=0, description="width σ [m]")
+    amplitude_K: float = Field(description="peak excess A [K]")
+
+
+class BlockConfig(StrictModel):
+    """A ``[[block]]``: particles on a Cartesian lattice filling ``[lo_m, hi_m)``, at
+    ``lo + (k + 1/2) spacing``."""
+
+    kind: Literal["fluid", "fixed", "virtual"] = Field("fluid", description="fluid, fixed (does not move) or virtual (wall)")
+    fluid: str | None = Field(None, description="name of a [fluids.<name>] section (not for virtual blocks)")
+    lo_m: list[float] = Field(description="lower corner of the region [m]")
+    hi_m: list[float] = Field(description="upper corner of the region [m]")
+    spacing_m: float | list[float] = Field(description="lattice spacing [m] (one value or one per axis)")
+    density_kg_m3: float = Field(1.0, gt=0, description="density; particle mass = density x cell volume [kg/m^3]")
+    velocity_m_s: list[float] | None = Field(None, description="initial velocity [m/s]")
+    pressure_Pa: float | None = Field(None, description="initial pressure (ideal gas: sets U = P/((γ−1)ρ)) [Pa]")
+    internal_energy_J_kg: float | None = Field(None, description="initial internal energy U [J/kg]")
+    temperature_K: float | None = Field(None, description="initial temperature (U = c_v T) [K]")
+    hot_spot: HotSpot | None = Field(None, description="Gaussian temperature excess added to temperature_K")
+    hydrostatic: bool = Field(False, description="Tait fluids: density from the hydrostatic pressure below the block top")
+
+
+class ObstacleConfig(StrictModel):
+    """An ``[[obstacle]]``: a 2D wall segment (walls with gaps, ramps)."""
+
+    start_m: list[float] = Field(description="first end point [m]")
+    end_m: list[float] = Field(description="second end point [m]")
+    boundary: Literal["reflective", "virtual"] = Field("reflective", description="reflective segment or a row of virtual particles")
+    spacing_m: float | None = Field(None, gt=0, description="virtual particle spacing [m] (default h/2)")
+
+
+class VirtualConfig(StrictModel):
+    """The ``[virtual]`` section: Lennard-Jones repulsion of virtual particles (Eq. 4.58)."""
+
+    D_m2_s2: float = Field(1.0, ge=0, description="strength D_L ≈ v_max² [m^2/s^2]")
+    r0_m: float | None = Field(None, gt=0, description="range r₀ [m] (default: h; at most the kernel support)")
+    friction: bool = Field(False, description="virtual particles take part in XSPH averaging with v = 0 (friction)")
+
+
+class GravityConfig(StrictModel):
+    """The ``[gravity]`` section."""
+
+    g_m_s2: list[float] = Field(description="gravitational acceleration vector [m/s^2], e.g. [0, -9.81]")
+
+
+class ReportConfig(StrictModel):
+    """The ``[report]`` section: case-specific results in summary()."""
+
+    column_width_m: float | None = Field(
+        None, gt=0, description="dam-break column width a [m]: report the surge front as Z = x/a vs T = t sqrt(2g/a)")
+    front_wall_m: float | None = Field(
+        None, description="x of the wall the column stands against [m] (default: domain lo)")
+
+
+class SPHConfig(CaseBase):
+    """Case schema of the SPH model."""
+
+    sph: SPHSection
+    fluids: dict[str, FluidConfig] = Field(default_factory=dict, description="fluids by name")
+    domain: DomainConfig
+    block: list[BlockConfig] = Field(description="initial particle blocks")
+    obstacle: list[ObstacleConfig] = Field(default_factory=list, description="2D wall segments")
+    virtual: VirtualConfig = Field(default_factory=VirtualConfig)
+    gravity: GravityConfig | None = None
+    report: ReportConfig = Field(default_factory=ReportConfig)
+
+
+# ======================================================================================
+# set-up helpers
+
+
+def _vec(values, dim, key) -> np.ndarray:
+    if len(values) != dim:
+        raise CaseError(f"{key} = {values}: expected {dim} entries for a {dim}D case")
+    out = np.zeros(3)
+    out[:dim] = values
+    return out
+
+
+def _lattice(lo, hi, spacing, dim, key) -> np.ndarray:
+    counts = []
+    for a in range(dim):
+        n = int(round((hi[a] - lo[a]) / spacing[a]))
+        if n < 1:
+            raise CaseError(f"{key}: region [{lo[a]:g}, {hi[a]:g}) on axis {a} holds no lattice point "
+                            f"at spacing {spacing[a]:g}; widen the region or reduce spacing_m")
+        counts.append(n)
+    axes = [lo[a] + (np.arange(counts[a]) + 0.5) * spacing[a] for a in range(dim)]
+    grids = np.meshgrid(*axes, indexing="ij")
+    pts = np.zeros((int(np.prod(counts)), 3))
+    for a in range(dim):
+        pts[:, a] = grids[a].ravel()
+    return pts
+
+
+# ======================================================================================
+# the model
+
+
+class SPH(Model):
+    """Smoothed-particle hydrodynamics (thesis ch. 4)."""
+
+    Config = SPHConfig
+
+    def __init__(self, case: SPHConfig):
+        super().__init__(case)
+        s = case.sph
+        d = s.dimension
+        self.dim = d
+        self.kernel = KERNELS[s.kernel]
+        self.h = s.h_m
+        self.support = self.kernel.support_radius(self.h)
+
+        # fluids ---------------------------------------------------------------------
+        names = list(case.fluids)
+        fl = [case.fluids[n] for n in names]
+        nf = max(1, len(fl))
+        self.fluids = eos.FluidTable(
+            names=names,
+            code=np.array([eos.TAIT if f.eos == "tait" else eos.IDEAL_GAS for f in fl] or [0], np.int64),
+            gamma=np.array([f.gamma for f in fl] or [1.4]),
+            rho0=np.array([f.rho0_kg_m3 for f in fl] or [1.0]),
+            b=np.array([f.stiffness_Pa() for f in fl] or [0.0]),
+            chi=np.array([f.chi_Pa for f in fl] or [0.0]),
+            cv=np.array([f.cv_J_kgK for f in fl] or [1.0]),
+            conductivity=np.array([f.conductivity_W_mK for f in fl] or [0.0]),
+        )
+        assert self.fluids.code.size == nf
+
+        # domain ---------------------------------------------------------------------
+        dom = case.domain
+        self.lo = _vec(dom.lo_m, d, "domain.lo_m")
+        self.hi = _vec(dom.hi_m, d, "domain.hi_m")
+        if np.any(self.hi[:d] <= self.lo[:d]):
+            raise CaseError(f"domain: hi_m = {dom.hi_m} must exceed lo_m = {dom.lo_m} on every axis")
+        bnd = dom.boundary if isinstance(dom.boundary, list) else [dom.boundary] * d
+        if len(bnd) != d:
+            raise CaseError(f"domain.boundary = {dom.boundary}: expected one entry or {d} entries")
+        self.boundary = list(bnd)
+        self.periodic = np.array([b == "periodic" for b in bnd] + [False] * (3 - d))
+        self.reflective = np.array([b == "reflective" for b in bnd] + [False] * (3 - d))
+        self.length = np.where(self.periodic, self.hi - self.lo, 0.0)
+        for a in range(d):
+            if self.periodic[a] and self.length[a] < 2 * self.support:
+                raise CaseError(f"domain: periodic axis {a} is {self.length[a]:g} m, shorter than 2 x the kernel "
+                                f"support {self.support:g} m; enlarge the box or reduce sph.h_m")
+
+        self.gravity = np.zeros(3)
+        if case.gravity is not None:
+            self.gravity = _vec(case.gravity.g_m_s2, d, "gravity.g_m_s2")
+
+        # particles ------------------------------------------------------------------
+        parts = []
+        for b_i, blk in enumerate(case.block):
+            key = f"block[{b_i}]"
+            lo = _vec(blk.lo_m, d, f"{key}.lo_m")
+            hi = _vec(blk.hi_m, d, f"{key}.hi_m")
+            sp = blk.spacing_m if isinstance(blk.spacing_m, list) else [blk.spacing_m] * d
+            sp = _vec(sp, d, f"{key}.spacing_m")
+            pts = _lattice(lo, hi, sp, d, key)
+            n = pts.shape[0]
+            kind = {"fluid": FLUID, "fixed": FIXED, "virtual": VIRTUAL}[blk.kind]
+            if kind == VIRTUAL:
+                ft = -1
+            else:
+                if blk.fluid not in case.fluids:
+                    raise CaseError(f"{key}.fluid = {blk.fluid!r}: no such fluid; define [fluids.{blk.fluid}] "
+                                    f"or use one of {names}")
+                ft = names.index(blk.fluid)
+            vol = float(np.prod(sp[:d]))
+            rho = np.full(n, blk.density_kg_m3)
+            u = np.zeros(n)
+            if ft >= 0:
+                f = fl[ft]
+                if blk.hydrostatic:
+                    if f.eos != "tait" or case.gravity is None:
+                        raise CaseError(f"{key}.hydrostatic = true needs a tait fluid and a [gravity] section")
+                    gax = d - 1
+                    depth = np.abs(hi[gax] - pts[:, gax])
+                    ph = f.rho0_kg_m3 * abs(self.gravity[gax]) * depth + f.chi_Pa
+                    rho = eos.tait_density(ph, f.rho0_kg_m3, f.stiffness_Pa(), f.chi_Pa, f.gamma)
+                if blk.internal_energy_J_kg is not None:
+                    u[:] = blk.internal_energy_J_kg
+                elif blk.pressure_Pa is not None and f.eos == "ideal_gas":
+                    u[:] = blk.pressure_Pa / ((f.gamma - 1.0) * blk.density_kg_m3)
+                elif blk.temperature_K is not None:
+                    u[:] = f.cv_J_kgK * blk.temperature_K
+                if blk.hot_spot is not None:
+                    c0 = _vec(blk.hot_spot.center_m, d, f"{key}.hot_spot.center_m")
+                    r2 = ((pts - c0) ** 2).sum(1)
+                    u += f.cv_J_kgK * blk.hot_spot.amplitude_K * np.exp(-r2 / (2 * blk.hot_spot.sigma_m**2))
+            mass = rho * vol
+            vel = np.zeros((n, 3))
+            if blk.velocity_m_s is not None and kind == FLUID:
+                vel[:] = _vec(blk.velocity_m_s, d, f"{key}.velocity_m_s")
+            parts.append((pts, vel, mass, rho, u, np.full(n, ft, np.int64), np.full(n, kind, np.int8)))
+
+        self.segments = np.zeros((0, 4))
+        segs = []
+        for o_i, ob in enumerate(case.obstacle):
+            if d != 2:
+                raise CaseError(f"obstacle[{o_i}]: obstacles are 2D segments; this case is {d}D")
+            a = _vec(ob.start_m, 2, f"obstacle[{o_i}].start_m")
+            b = _vec(ob.end_m, 2, f"obstacle[{o_i}].end_m")
+            if ob.boundary == "reflective":
+                segs.append([a[0], a[1], b[0], b[1]])
+            else:
+                pts = boundaries.segment_points(a[:2], b[:2], ob.spacing_m or 0.5 * self.h)
+                n = pts.shape[0]
+                parts.append((pts, np.zeros((n, 3)), np.full(n, np.nan), np.full(n, np.nan), np.zeros(n),
+                              np.full(n, -1, np.int64), np.full(n, VIRTUAL, np.int8)))
+        if segs:
+            self.segments = np.array(segs, float)
+        if not parts:
+            raise CaseError("block: no particles; add at least one [[block]]")
+
+        cat = [np.concatenate([p[k] for p in parts]) for k in range(7)]
+        self.pos, self.vel, self.mass, self.rho, self.u, self.ftype, self.kind = cat
+        self.pos = np.ascontiguousarray(self.pos)
+        self.vel = np.ascontiguousarray(self.vel)
+        n = self.pos.shape[0]
+        check_memory(n * 8 * 40 + 8 * n * 60, "block", "use fewer particles (larger spacing_m)")
+        # virtual particles: mass and density of the first fluid (used only for XSPH friction)
+        virt = self.kind == VIRTUAL
+        self.mass[virt] = np.nan_to_num(self.mass[~virt].mean()) if (~virt).any() else 1.0
+        self.rho[virt] = self.fluids.rho0[0]
+        self.ftype_eos = np.where(self.ftype < 0, 0, self.ftype)  # index safe for parameter lookups
+
+        vc = case.virtual
+        self.lj_d = vc.D_m2_s2
+        self.lj_r0 = vc.r0_m if vc.r0_m is not None else min(self.h, self.support)
+        if self.lj_r0 > self.support:
+            raise CaseError(f"virtual.r0_m = {self.lj_r0:g} exceeds the kernel support {self.support:g} m; "
+                            f"reduce it or increase sph.h_m")
+        if (self.kind == FLUID).any() and not self.fluids.names:
+            raise CaseError("fluids: no fluid defined; add a [fluids.<name>] section")
+
+        # periodic wrap of the initial lattice
+        boundaries.wrap_periodic(self.pos, self.lo, self.length, self.periodic)
+
+        # derived arrays
+        self.p = np.zeros(n)
+        self.c = np.zeros(n)
+        self.T = np.zeros(n)
+        self.s = np.zeros(n)
+        self.acc = np.zeros((n, 3))
+        self.dudt = np.zeros(n)
+        self.drhodt = np.zeros(n)
+        self.dvx = np.zeros((n, 3))
+        self.phimax = np.zeros(n)
+        self.n_updates = int((self.kind != VIRTUAL).sum())
+        self.n_reflections = 0
+        self.stopped = False
+
+        self._evaluate(self.pos, self.vel, self.u, self.rho, summation=(s.density == "summation"))
+        self.mass0 = float(self.mass[self.kind != VIRTUAL].sum())
+        self.energy0 = self.energies()
+
+        # time step
+        self.fixed_dt = case.run.dt
+        lim = self._dt_limit()
+        if self.fixed_dt is not None:
+            if np.isfinite(lim):
+                self.dt = choose_dt(self.fixed_dt, lim, case.run.dt_safety, what="Eqs 4.55-4.56")
+            else:
+                self.dt = self.fixed_dt
+        else:
+            if not np.isfinite(lim):
+                raise CaseError("run.dt: no stability limit applies (nothing moves, no conduction); set run.dt")
+            self.dt = lim
+        self.series: list[list[float]] = []
+        self._record()
+
+    # ----------------------------------------------------------------------------------
+    # physics
+
+    def _neighbours(self, pos):
+        return neighbour_list(pos, self.support, self.lo, self.hi, self.periodic)
+
+    def _evaluate(self, pos, vel, u, rho, summation):
+        """Neighbours, density (summation), EOS and rates at the given state; fills
+        ``self.rho`` (summation), ``p, c, T, s, acc, dudt, drhodt, dvx, phimax``."""
+        s = self.case.sph
+        nl = self._neighbours(pos)
+        if summation:
+            equations.summation_density(pos, self.mass, self.kind, nl.offsets, nl.indices, self.length,
+                                        self.periodic, self.kernel.code, self.h, self.dim, rho)
+        f = self.fluids
+        eos.eos_kernel(rho, u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv,
+                       self.p, self.c, self.T, self.s)
+        equations.rates(pos, vel, self.mass, rho, self.p, self.c, self.T, self.ftype_eos, self.kind,
+                        nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code, self.h, self.dim,
+                        s.av_alpha, s.av_beta, self.gravity, f.conductivity, self.lj_d, self.lj_r0,
+                        s.xsph_epsilon, self.case.virtual.friction,
+                        self.acc, self.dudt, self.drhodt, self.dvx, self.phimax)
+        if not s.energy:
+            self.dudt[:] = 0.0
+        self.n_pairs = nl.n_pairs
+
+    def _dt_limit(self) -> float:
+        s = self.case.sph
+        f = self.fluids
+        dt1, dt2, dt3 = equations.time_step_limits(self.h, self.c, self.phimax, self.acc, self.rho, self.ftype_eos,
+                                                   self.kind, f.cv, f.conductivity, s.av_alpha, s.av_beta)
+        return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3)
+
+    def _boundaries(self, pos_new, pos_old, vel):
+        if self.reflective.any() or self.segments.shape[0]:
+            self.n_reflections += int(boundaries.reflect(pos_new, pos_old, vel, self.kind, self.lo, self.hi,
+                                                         self.reflective, self.segments))
+        if self.periodic.any():
+            boundaries.wrap_periodic(pos_new, self.lo, self.length, self.periodic)
+
+    def _step(self, dt):
+        s = self.case.sph
+        summ = s.density == "summation"
+        moving = (self.kind == FLUID)[:, None]
+        if s.integrator == "verlet":
+            vh = self.vel + 0.5 * dt * self.acc
+            uh = self.u + 0.5 * dt * self.dudt
+            rh = self.rho if summ else self.rho + 0.5 * dt * self.drhodt
+            old = self.pos.copy()
+            new = self.pos + dt * np.where(moving, vh + self.dvx, 0.0)
+            self._boundaries(new, old, vh)
+            vp = vh + 0.5 * dt * self.acc
+            up = uh + 0.5 * dt * self.dudt
+            rp = self.rho.copy() if summ else rh + 0.5 * dt * self.drhodt
+            self._evaluate(new, vp, up, rp, summ)
+            self.pos = new
+            self.vel = np.where(moving, vh + 0.5 * dt * self.acc, 0.0)
+            self.u = uh + 0.5 * dt * self.dudt
+            self.rho = rp if summ else rh + 0.5 * dt * self.drhodt
+        else:
+            x0, v0, u0, r0 = self.pos.copy(), self.vel.copy(), self.u.copy(), self.rho.copy()
+            xh = x0 + 0.5 * dt * np.where(moving, v0 + self.dvx, 0.0)
+            vh = v0 + 0.5 * dt * self.acc
+            self._boundaries(xh, x0, vh)
+            uh = u0 + 0.5 * dt * self.dudt
+            rh = r0.copy() if summ else r0 + 0.5 * dt * self.drhodt
+            self._evaluate(xh, vh, uh, rh, summ)
+            xn = x0 + dt * np.where(moving, vh + self.dvx, 0.0)
+            vn = np.where(moving, v0 + dt * self.acc, 0.0)
+            self._boundaries(xn, x0, vn)
+            un = u0 + dt * self.dudt
+            rn = r0.copy() if summ else r0 + dt * self.drhodt
+            self._evaluate(xn, vn, un, rn, summ)
+            self.pos, self.vel, self.u, self.rho = xn, vn, un, rn
+        # EOS at the final state (pressure, sound speed, temperature for output and dt)
+        f = self.fluids
+        eos.eos_kernel(self.rho, self.u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv,
+                       self.p, self.c, self.T, self.s)
+
+    def advance(self, nsteps: int) -> None:
+        end = self.case.sph.end_time_s
+        for _ in range(int(nsteps)):
+            self.step += 1
+            if self.stopped:
+                continue
+            dt = self.fixed_dt if self.fixed_dt is not None else self._dt_limit()
+            if end is not None and self.time + dt >= end * (1 - 1e-12):
+                dt = end - self.time
+                self.stopped = True
+            self.dt = dt
+            self._step(dt)
+            self.time = end if self.stopped else self.time + dt
+            if self.step % self.case.sph.record_every == 0 or self.stopped:
+                self._record()
+
+    def advance_to(self, time_s: float, max_steps: int = 10**7) -> int:
+        """Step until ``time_s`` [s] is reached exactly (the last step is shortened).
+        Returns the number of steps taken."""
+        taken = 0
+        while self.time < time_s * (1 - 1e-14) and taken < max_steps:
+            dt = self.fixed_dt if self.fixed_dt is not None else self._dt_limit()
+            dt = min(dt, time_s - self.time)
+            self.dt = dt
+            self._step(dt)
+            self.time += dt
+            self.step += 1
+            taken += 1
+            if self.step % self.case.sph.record_every == 0:
+                self._record()
+        return taken
+
+    # ----------------------------------------------------------------------------------
+    # bookkeeping
+
+    def energies(self) -> dict[str, float]:
+        """Kinetic Σ m v²/2, internal Σ m U, potential −Σ m g·x and their total [J]
+        (per unit length/area in 1D/2D), over fluid and fixed particles."""
+        real = self.kind != VIRTUAL
+        m = self.mass[real]
+        ke = 0.5 * float((m * (self.vel[real] ** 2).sum(1)).sum())
+        ie = float((m * self.u[real]).sum())
+        pe = -float((m * (self.pos[real] @ self.gravity)).sum())
+        return {"kinetic_J": ke, "internal_J": ie, "potential_J": pe, "total_J": ke + ie + pe}
+
+    def front_position(self) -> float:
+        """Largest x of the fluid particles [m] (the surge front of a dam break)."""
+        fluid = self.kind == FLUID
+        return float(self.pos[fluid, 0].max()) if fluid.any() else float("nan")
+
+    def momentum(self) -> np.ndarray:
+        real = self.kind != VIRTUAL
+        return (self.mass[real, None] * self.vel[real]).sum(0)[: self.dim]
+
+    def _record(self):
+        e = self.energies()
+        self.series.append([self.step, self.time, self.front_position(), e["kinetic_J"], e["internal_J"],
+                            e["potential_J"], e["total_J"]])
+
+    # ----------------------------------------------------------------------------------
+    # driver interface
+
+    def frame(self) -> ParticleFrame:
+        d = self.dim
+        ft = np.where(self.kind == VIRTUAL, -1, self.ftype).astype(np.int64)
+        return ParticleFrame(
+            positions=self.pos[:, :d].copy(),
+            attributes={
+                "mass": self.mass.copy(), "density": self.rho.copy(), "pressure": self.p.copy(),
+                "velocity": self.vel[:, :d].copy(), "internal_energy": self.u.copy(),
+                "temperature": self.T.copy(), "entropy": self.s.copy(), "fluid_type": ft,
+            },
+            length_unit="m",
+            units={"mass": "kg", "density": "kg/m^3", "pressure": "Pa", "velocity": "m/s",
+                   "internal_energy": "J/kg", "temperature": "K", "entropy": "J/(kg K)", "fluid_type": "1"},
+        )
+
+    _STATE = ("pos", "vel", "u", "rho", "mass", "acc", "dudt", "drhodt", "dvx", "phimax", "p", "c", "T", "s")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        out = {k: getattr(self, k).copy() for k in self._STATE}
+        out["series"] = np.array(self.series, float).reshape(-1, 7)
+        out["scalars"] = np.array([self.dt, float(self.stopped), float(self.n_reflections)])
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        for k in self._STATE:
+            a = np.asarray(arrays[k])
+            if a.shape != getattr(self, k).shape:
+                raise CaseError(f"checkpoint array {k} has shape {a.shape}, expected {getattr(self, k).shape}")
+            setattr(self, k, np.ascontiguousarray(a, dtype=np.float64))
+        self.series = [list(r) for r in np.asarray(arrays["series"])]
+        dt, stopped, nref = np.asarray(arrays["scalars"])
+        self.dt, self.stopped, self.n_reflections = float(dt), bool(stopped), int(nref)
+
+    def check(self) -> None:
+        super().check()
+
+    def diagnostics(self) -> dict[str, float]:
+        e = self.energies()
+        out = dict(e)
+        out["dt_s"] = float(self.dt)
+        out["max_speed_m_s"] = float(np.sqrt((self.vel**2).sum(1)).max())
+        out["front_m"] = self.front_position()
+        return out
+
+    def summary(self) -> dict:
+        e = self.energies()
+        real = self.kind != VIRTUAL
+        out = {
+            "particles": int(real.sum()),
+            "fluid_particles": int((self.kind == FLUID).sum()),
+            "fixed_particles": int((self.kind == FIXED).sum()),
+            "virtual_particles": int((~real).sum()),
+            "time_s": float(self.time),
+            "steps": int(self.step),
+            "kernel": self.kernel.name,
+            "h_m": self.h,
+            "mass_kg": float(self.mass[real].sum()),
+            "energy": e,
+            "energy_drift_rel": (e["total_J"] - self.energy0["total_J"]) / max(abs(self.energy0["total_J"]), 1e-300),
+            "reflections": int(self.n_reflections),
+        }
+        g = float(np.linalg.norm(self.gravity))
+        if g > 0:
+            out["gravity"] = g
+        rep = self.case.report
+        if rep.column_width_m is not None and g > 0:
+            a = rep.column_width_m
+            x0 = rep.front_wall_m if rep.front_wall_m is not None else float(self.lo[0])
+            ser = np.array(self.series)
+            pick = np.unique(np.linspace(0, len(ser) - 1, min(len(ser), 25)).astype(int))
+            out["surge_front"] = {
+                "column_width_m": a,
+                "t_s": [float(ser[i, 1]) for i in pick],
+                "x_m": [float(ser[i, 2]) for i in pick],
+                "T": [float(ser[i, 1] * np.sqrt(2 * g / a)) for i in pick],
+                "Z": [float((ser[i, 2] - x0) / a) for i in pick],
+            }
+        return out
+
+    def tables(self) -> dict[str, dict[str, np.ndarray]]:
+        ser = np.array(self.series, float).reshape(-1, 7)
+        cols = ["step", "time_s", "front_m", "kinetic_J", "internal_J", "potential_J", "total_J"]
+        return {"series": {c: ser[:, k] for k, c in enumerate(cols)}}

@@ -1,0 +1,75 @@
+"""Sod shock tube (thesis §4.10.3, NOTES initial state) against the exact Riemann solution."""
+import numpy as np
+import pytest
+
+from .conftest import build, case_dict
+from .exact_riemann import solve
+
+T_END = 0.2
+X0 = 0.75
+
+
+@pytest.fixture(scope="module")
+def sod():
+    m = build(case_dict("sph_sod_1d"))
+    e0, m0 = m.energies()["total_J"], m.mass.sum()
+    m.advance(400)  # the case stops the physics at end_time_s = 0.2
+    return m, e0, m0
+
+
+def test_reaches_end_time(sod):
+    m, _, _ = sod
+    assert m.time == T_END and m.stopped
+    # 640 + 160 moving particles of equal mass (Thesis: 640 high- and 160 low-density particles)
+    fluid = m.kind == 0
+    assert fluid.sum() == 800
+    assert np.ptp(m.mass[fluid]) == 0.0
+
+
+def test_density_l1_error(sod):
+    m, _, _ = sod
+    ex = solve((1.0, 0.0, 1.0), (0.25, 0.0, 0.1795), 1.4)
+    fl = m.kind == 0
+    x, rho, vol = m.pos[fl, 0], m.rho[fl], m.mass[fl] / m.rho[fl]
+    sel = (x > 0.25) & (x < 1.25)  # holds the whole wave pattern (rarefaction head 0.51, shock 1.05)
+    rho_ex = ex.sample(x[sel], T_END, X0)[0]
+    l1 = np.sum(vol[sel] * np.abs(rho[sel] - rho_ex)) / np.sum(vol[sel])
+    # issue-6 acceptance figure: volume-weighted mean |ρ − ρ_exact| ≤ 0.01 (measured 0.0062)
+    assert l1 <= 0.01
+
+
+def test_shock_position(sod):
+    m, _, _ = sod
+    ex = solve((1.0, 0.0, 1.0), (0.25, 0.0, 0.1795), 1.4)
+    fl = m.kind == 0
+    order = np.argsort(m.pos[fl, 0])
+    x, rho = m.pos[fl, 0][order], m.rho[fl][order]
+    mid = 0.5 * (ex.rho_star_right + 0.25)
+    k = np.nonzero((x > 0.95) & (rho > mid))[0].max()      # last particle behind the shock
+    x_shock = x[k] + (rho[k] - mid) / (rho[k] - rho[k + 1]) * (x[k + 1] - x[k])
+    travelled = ex.speeds["right_shock"] * T_END
+    tol = max(0.01 * travelled, 2 * 0.75 / 160)            # 1% of the path or two right-state spacings
+    assert abs(x_shock - (X0 + travelled)) <= tol
+
+
+def test_energy_and_mass_conserved(sod):
+    m, e0, m0 = sod
+    assert m.mass.sum() == m0                               # particle masses never change
+    # total energy: the scheme conserves it exactly in continuous time; the time-integration
+    # error over ~100 steps must stay below the 0.1% acceptance figure
+    assert abs(m.energies()["total_J"] - e0) / abs(e0) <= 1e-3
+    # the fixed buffer particles are untouched by t = 0.2 (waves have not reached them)
+    fixed = m.kind == 1
+    assert np.all(m.vel[fixed] == 0.0)
+
+
+def test_summary_keys(sod):
+    m, _, _ = sod
+    s = m.summary()
+    assert s["particles"] == 800 + int((m.kind == 1).sum())
+    assert "gravity" not in s
+    assert abs(s["energy_drift_rel"]) <= 1e-3
+    f = m.frame()
+    assert f.positions.shape == (s["particles"], 1)
+    assert set(f.attributes) >= {"mass", "density", "pressure", "velocity", "internal_energy", "temperature",
+                                 "entropy", "fluid_type"}
