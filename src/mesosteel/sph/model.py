@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+import numba as nb
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
@@ -70,6 +71,9 @@ class SPHSection(StrictModel):
         None, gt=0, description="stop the physics at this time [s]: the last step is shortened to land on it "
         "and later steps leave the state unchanged")
     record_every: int = Field(10, ge=1, description="steps between entries of the energy / surge-front series")
+    threads: int = Field(
+        0, ge=0, description="Numba threads for the particle loops; 0 = all for 5000+ particles, else 1 "
+        "(thread start-up costs more than it saves on small problems)")
 
     @field_validator("kernel")
     @classmethod
@@ -468,7 +472,21 @@ class SPH(Model):
         eos.eos_kernel(self.rho, self.u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv,
                        self.p, self.c, self.T, self.s)
 
+    def _threads(self) -> int:
+        t = self.case.sph.threads
+        if t == 0:
+            return nb.config.NUMBA_NUM_THREADS if self.pos.shape[0] >= 5000 else 1
+        return min(t, nb.config.NUMBA_NUM_THREADS)
+
     def advance(self, nsteps: int) -> None:
+        prev = nb.get_num_threads()
+        nb.set_num_threads(self._threads())
+        try:
+            self._advance(nsteps)
+        finally:
+            nb.set_num_threads(prev)
+
+    def _advance(self, nsteps: int) -> None:
         end = self.case.sph.end_time_s
         for _ in range(int(nsteps)):
             self.step += 1
@@ -487,6 +505,14 @@ class SPH(Model):
     def advance_to(self, time_s: float, max_steps: int = 10**7) -> int:
         """Step until ``time_s`` [s] is reached exactly (the last step is shortened).
         Returns the number of steps taken."""
+        prev = nb.get_num_threads()
+        nb.set_num_threads(self._threads())
+        try:
+            return self._advance_to(time_s, max_steps)
+        finally:
+            nb.set_num_threads(prev)
+
+    def _advance_to(self, time_s: float, max_steps: int) -> int:
         taken = 0
         while self.time < time_s * (1 - 1e-14) and taken < max_steps:
             dt = self.fixed_dt if self.fixed_dt is not None else self._dt_limit()

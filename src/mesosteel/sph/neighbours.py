@@ -33,15 +33,15 @@ def _bin(pos, lo, cell, ncell):
     ntot = ncell[0] * ncell[1] * ncell[2]
     cid = np.empty(n, np.int64)
     for i in range(n):
-        c = np.empty(3, np.int64)
+        lin = 0
         for a in range(3):
             k = int(np.floor((pos[i, a] - lo[a]) / cell[a]))
             if k < 0:
                 k = 0
             elif k >= ncell[a]:
                 k = ncell[a] - 1
-            c[a] = k
-        cid[i] = (c[0] * ncell[1] + c[1]) * ncell[2] + c[2]
+            lin = lin * ncell[a] + k
+        cid[i] = lin
     # counting sort by cell
     start = np.zeros(ntot + 1, np.int64)
     for i in range(n):
@@ -57,22 +57,17 @@ def _bin(pos, lo, cell, ncell):
 
 
 @nb.njit(cache=True, inline="always")
-def _axis_cells(c, ncell, periodic, out):
-    """Cells along one axis around cell ``c``: writes them to ``out``, returns how many."""
+def _axis_cell(c, d, ncell, periodic):
+    """The ``d``-th cell along one axis around cell ``c`` (−1 if outside a closed axis).
+    Axes with fewer than 3 cells are scanned whole (``d`` = cell index)."""
     if ncell < 3:
-        for k in range(ncell):
-            out[k] = k
-        return ncell
-    m = 0
-    for d in range(-1, 2):
-        k = c + d
-        if k < 0 or k >= ncell:
-            if not periodic:
-                continue
-            k %= ncell
-        out[m] = k
-        m += 1
-    return m
+        return d
+    k = c - 1 + d
+    if k < 0 or k >= ncell:
+        if not periodic:
+            return -1
+        k %= ncell
+    return k
 
 
 @nb.njit(cache=True, parallel=True)
@@ -80,29 +75,36 @@ def _scan(pos, radius, length, periodic, ncell, cid, start, order, offsets, indi
     n = pos.shape[0]
     r2max = radius * radius
     counts = np.zeros(n, np.int64)
+    nx = ncell[0] if ncell[0] < 3 else 3
+    ny = ncell[1] if ncell[1] < 3 else 3
+    nz = ncell[2] if ncell[2] < 3 else 3
     for i in nb.prange(n):
         cz = cid[i] % ncell[2]
         cy = (cid[i] // ncell[2]) % ncell[1]
         cx = cid[i] // (ncell[2] * ncell[1])
-        xs = np.empty(3, np.int64)
-        ys = np.empty(3, np.int64)
-        zs = np.empty(3, np.int64)
-        nx = _axis_cells(cx, ncell[0], periodic[0], xs)
-        ny = _axis_cells(cy, ncell[1], periodic[1], ys)
-        nz = _axis_cells(cz, ncell[2], periodic[2], zs)
         m = 0
         base = 0 if count_only else offsets[i]
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
         for a in range(nx):
+            kx = _axis_cell(cx, a, ncell[0], periodic[0])
+            if kx < 0:
+                continue
             for b in range(ny):
+                ky = _axis_cell(cy, b, ncell[1], periodic[1])
+                if ky < 0:
+                    continue
                 for c in range(nz):
-                    cell = (xs[a] * ncell[1] + ys[b]) * ncell[2] + zs[c]
+                    kz = _axis_cell(cz, c, ncell[2], periodic[2])
+                    if kz < 0:
+                        continue
+                    cell = (kx * ncell[1] + ky) * ncell[2] + kz
                     for s in range(start[cell], start[cell + 1]):
                         j = order[s]
                         if j == i:
                             continue
-                        dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-                        dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-                        dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+                        dx = min_image(xi - pos[j, 0], length[0], periodic[0])
+                        dy = min_image(yi - pos[j, 1], length[1], periodic[1])
+                        dz = min_image(zi - pos[j, 2], length[2], periodic[2])
                         if dx * dx + dy * dy + dz * dz < r2max:
                             if not count_only:
                                 indices[base + m] = j
