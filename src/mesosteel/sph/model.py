@@ -524,6 +524,8 @@ class SPH(Model):
             taken += 1
             if self.step % self.case.sph.record_every == 0:
                 self._record()
+        if self.series[-1][0] != self.step:
+            self._record()
         return taken
 
     # ----------------------------------------------------------------------------------
