@@ -26,7 +26,9 @@ Time integration (``sph.integrator``):
 The time step is adaptive (Eqs 4.55–4.56) unless ``run.dt`` is given:
 Δt = min(λ₁ Δt₁, λ₂ Δt₂, λ₃ Δt₃) with Δt₁ = min h/(c + 0.6(α c + β max φ)),
 Δt₂ = min sqrt(h/|f|) (the thesis prints h/|f|, which is not a time; Monaghan 1992 has the
-square root) and the heat-conduction limit Δt₃ = min ρ c_v h²/K, λ₃ = 0.1.
+square root) and the heat-conduction limit Δt₃ = min ρ c_v h²/K, λ₃ = 0.1. Here h is half the
+kernel support (= h for the 2h-support kernels, h/2 for Lucy's), so that the limits mean
+the same resolution whatever the kernel.
 """
 from __future__ import annotations
 
@@ -422,7 +424,9 @@ class SPH(Model):
     def _dt_limit(self) -> float:
         s = self.case.sph
         f = self.fluids
-        dt1, dt2, dt3 = equations.time_step_limits(self.h, self.c, self.phimax, self.acc, self.rho, self.ftype_eos,
+        # Eqs 4.55-4.56 use the smoothing length; for Lucy's kernel, whose support is h,
+        # the comparable length is half the support (the others' support is 2h)
+        dt1, dt2, dt3 = equations.time_step_limits(0.5 * self.support, self.c, self.phimax, self.acc, self.rho, self.ftype_eos,
                                                    self.kind, f.cv, f.conductivity, s.av_alpha, s.av_beta)
         return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3)
 
