@@ -26,14 +26,20 @@ def test_reaches_end_time(sod):
     assert np.ptp(m.mass[fluid]) == 0.0
 
 
-def test_density_l1_error(sod):
-    m, _, _ = sod
+def l1_error(m):
+    """Volume-weighted mean |ρ − ρ_exact| over 0.25 < x < 1.25, which holds the whole wave
+    pattern at t = 0.2 (rarefaction head 0.51, shock 1.05)."""
     ex = solve((1.0, 0.0, 1.0), (0.25, 0.0, 0.1795), 1.4)
     fl = m.kind == 0
     x, rho, vol = m.pos[fl, 0], m.rho[fl], m.mass[fl] / m.rho[fl]
-    sel = (x > 0.25) & (x < 1.25)  # holds the whole wave pattern (rarefaction head 0.51, shock 1.05)
+    sel = (x > 0.25) & (x < 1.25)
     rho_ex = ex.sample(x[sel], T_END, X0)[0]
-    l1 = np.sum(vol[sel] * np.abs(rho[sel] - rho_ex)) / np.sum(vol[sel])
+    return np.sum(vol[sel] * np.abs(rho[sel] - rho_ex)) / np.sum(vol[sel])
+
+
+def test_density_l1_error(sod):
+    m, _, _ = sod
+    l1 = l1_error(m)
     # issue-6 acceptance figure: volume-weighted mean |ρ − ρ_exact| ≤ 0.01 (measured 0.0062)
     assert l1 <= 0.01
 
@@ -73,3 +79,19 @@ def test_summary_keys(sod):
     assert f.positions.shape == (s["particles"], 1)
     assert set(f.attributes) >= {"mass", "density", "pressure", "velocity", "internal_energy", "temperature",
                                  "entropy", "fluid_type"}
+
+
+@pytest.mark.parametrize("kernel,h", [("lucy", 0.02), ("hyperbolic_spline", 0.01), ("wendland_c2", 0.01)])
+def test_other_kernels(kernel, h, sod):
+    """Fig. 4.18: Lucy (h = 0.02, same support) and the hyperbolic spline also reproduce the
+    tube; the cubic spline is the closest (the thesis' finding). Measured L1: Lucy 0.011,
+    hyperbolic 0.0084, Wendland 0.0068, cubic 0.0062."""
+    data = case_dict("sph_sod_1d")
+    data["sph"].update(kernel=kernel, h_m=h)
+    m = build(data)
+    e0 = m.energies()["total_J"]
+    m.advance(400)
+    l1 = l1_error(m)
+    assert l1 <= 0.015               # 1.5x the cubic-spline acceptance figure
+    assert l1 > l1_error(sod[0])     # worse than the cubic spline, as the thesis reports
+    assert abs(m.energies()["total_J"] - e0) <= 5e-3 * abs(e0)
