@@ -105,3 +105,14 @@ def test_case_errors_name_the_key():
         d = lone_particles([one(0.5, 0.5, 0, 0)], boundary="periodic")
         d["sph"]["h_m"] = 0.3
         build(d)
+
+
+def test_check_flags_nan_particle():
+    from mesosteel.errors import ModelRangeError
+
+    m = build(lone_particles([one(0.5, 0.5, 1.0, 0.0), one(0.2, 0.2, 0.0, 1.0)]))
+    m.advance(2)
+    m.check()  # zero pressure gives entropy −inf: not an error
+    m.vel[1, 0] = np.nan
+    with pytest.raises(ModelRangeError, match="velocity is not finite .*particle 1 at step 2"):
+        m.check()

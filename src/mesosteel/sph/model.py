@@ -596,7 +596,22 @@ class SPH(Model):
         self.dt, self.stopped, self.n_reflections = float(dt), bool(stopped), int(nref)
 
     def check(self) -> None:
-        super().check()
+        """Positions, velocities, internal energies and densities must be finite and the
+        densities positive (entropy may be −inf where P = 0, which is not an error)."""
+        from ..errors import ModelRangeError
+
+        real = self.kind != VIRTUAL
+        for name, arr in (("position", self.pos), ("velocity", self.vel), ("internal_energy", self.u),
+                          ("density", self.rho)):
+            a = arr if arr.ndim == 1 else arr.max(axis=1) + arr.min(axis=1)
+            bad = ~np.isfinite(a) & real
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise ModelRangeError(name, (i,), self.step, value=float(a[i]))
+        bad = (self.rho <= 0) & real
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ModelRangeError("density", (i,), self.step, what="is not positive", value=float(self.rho[i]))
 
     def diagnostics(self) -> dict[str, float]:
         e = self.energies()
