@@ -94,3 +94,35 @@ def test_hydrostatic_column_at_rest():
     vmax = np.abs(m.vel[m.kind == 0]).max()
     # initial settling against the walls (which start at ρ0) only: below 10 % of sqrt(2ga) = 4.4 m/s
     assert vmax < 0.1 * np.sqrt(2 * 9.81)
+
+
+def test_dam_raise_virtual_walls_hold():
+    """The dam-raise set-up of Fig. 4.12 at 25 x 25 particles: virtual-particle walls
+    (Eq. 4.58) hold the water, which leaves only through the gap under the gate."""
+    from .conftest import case_dict
+
+    d = case_dict("sph_dam_raise")
+    dx = 0.04
+    d["sph"]["h_m"] = 1.3 * dx
+    d["block"][0]["spacing_m"] = dx
+    d["virtual"]["r0_m"] = dx
+    half = dx / 2
+    d["obstacle"] = [
+        {"start_m": [-half, -half], "end_m": [3.99, -half], "boundary": "virtual", "spacing_m": half},
+        {"start_m": [-half, 0.0], "end_m": [-half, 1.99], "boundary": "virtual", "spacing_m": half},
+        {"start_m": [1 + half, 0.15], "end_m": [1 + half, 1.99], "boundary": "virtual", "spacing_m": half},
+        {"start_m": [1.8, -half], "end_m": [2.4, 0.3], "boundary": "virtual", "spacing_m": half},
+    ]
+    m = build(d)
+    fl = m.kind == 0
+    gate = 1 + half
+    while m.time < 0.2:
+        before = m.pos[fl].copy()
+        m.advance(5)
+        after = m.pos[fl]
+        crossed = (before[:, 0] < gate) & (after[:, 0] >= gate)
+        # particles pass the gate line only through the gap (0.15 m, plus r0 of reach)
+        assert np.all(after[crossed, 1] < 0.15 + dx) and np.all(before[crossed, 1] < 0.15 + dx)
+        assert after[:, 1].min() > -half and after[:, 0].min() > -half
+    assert m.front_position() > gate + 0.2   # water has run out under the gate
+    assert m.summary()["virtual_particles"] == (m.kind == 2).sum() > 0
