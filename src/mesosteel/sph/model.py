@@ -67,6 +67,9 @@ class SPHSection(StrictModel):
     av_beta: float = Field(2.0, ge=0, description="artificial viscosity β_Π (Eq. 4.51) [-]")
     xsph_epsilon: float = Field(0.0, ge=0, lt=1, description="XSPH averaging ε (Eq. 4.57) [-]; 0 = off")
     energy: bool = Field(True, description="evolve the internal energy (Eq. 4.13)")
+    adaptive_dt: bool | None = Field(
+        None, description="adaptive time step (Eqs 4.55-4.56); default: adaptive unless run.dt is given. "
+        "Resolved at start-up and written to the run's case.toml, so a restart keeps the mode")
     cfl: float = Field(0.4, gt=0, le=1, description="λ₁ of Eq. 4.56 (sound speed / viscosity limit) [-]")
     force_cfl: float = Field(0.25, gt=0, le=1, description="λ₂ of Eq. 4.56 (force limit) [-]")
     end_time_s: float | None = Field(
@@ -380,8 +383,13 @@ class SPH(Model):
         self.mass0 = float(self.mass[self.kind != VIRTUAL].sum())
         self.energy0 = self.energies()
 
-        # time step
-        self.fixed_dt = case.run.dt
+        # time step: resolve the mode once, so that the resolved case (with run.dt filled in
+        # by the driver) restarts in the same mode
+        if s.adaptive_dt is None:
+            s.adaptive_dt = case.run.dt is None
+        if not s.adaptive_dt and case.run.dt is None:
+            raise CaseError("sph.adaptive_dt = false needs run.dt (the fixed time step [s])")
+        self.fixed_dt = None if s.adaptive_dt else case.run.dt
         lim = self._dt_limit()
         if self.fixed_dt is not None:
             if np.isfinite(lim):
