@@ -66,3 +66,15 @@ def test_work_is_linear_in_n():
     # expected pairs per particle = density * pi r^2 = 1000 * pi * 0.0036 = 11.3 (Poisson noise ~1%)
     assert per[0] == pytest.approx(1000 * np.pi * 0.06**2, rel=0.05)
     assert per[1] == pytest.approx(per[0], rel=0.05)
+
+
+@pytest.mark.parametrize("capacity", [1, 5, 200])
+def test_single_pass_buffer_same_list(capacity):
+    """The buffered single pass (with its rescan on overflow) gives the two-pass list."""
+    rng = np.random.default_rng(5)
+    pos = np.zeros((500, 3))
+    pos[:, :2] = rng.random((500, 2))
+    args = (pos, 0.08, np.zeros(3), np.array([1.0, 1.0, 0.0]), np.array([True, False, False]))
+    a, b = neighbour_list(*args), neighbour_list(*args, capacity=capacity)
+    np.testing.assert_array_equal(a.offsets, b.offsets)
+    assert [sorted(a.of(i)) for i in range(500)] == [sorted(b.of(i)) for i in range(500)]

@@ -378,6 +378,7 @@ class SPH(Model):
         self.n_updates = int((self.kind != VIRTUAL).sum())
         self.n_reflections = 0
         self.stopped = False
+        self._nb_capacity = 0
 
         self._evaluate(self.pos, self.vel, self.u, self.rho, summation=(s.density == "summation"))
         self.mass0 = float(self.mass[self.kind != VIRTUAL].sum())
@@ -407,7 +408,10 @@ class SPH(Model):
     # physics
 
     def _neighbours(self, pos):
-        return neighbour_list(pos, self.support, self.lo, self.hi, self.periodic)
+        nl = neighbour_list(pos, self.support, self.lo, self.hi, self.periodic, self._nb_capacity)
+        # single-pass buffer sized from the last step's largest neighbour count
+        self._nb_capacity = int(1.25 * np.diff(nl.offsets).max(initial=0)) + 8
+        return nl
 
     def _evaluate(self, pos, vel, u, rho, summation):
         """Neighbours, density (summation), EOS and rates at the given state; fills

@@ -71,7 +71,7 @@ def _axis_cell(c, d, ncell, periodic):
 
 
 @nb.njit(cache=True, parallel=True)
-def _scan(pos, radius, length, periodic, ncell, cid, start, order, offsets, indices, count_only):
+def _scan(pos, radius, length, periodic, ncell, cid, start, order, offsets, indices, count_only, cap):
     n = pos.shape[0]
     r2max = radius * radius
     counts = np.zeros(n, np.int64)
@@ -83,7 +83,7 @@ def _scan(pos, radius, length, periodic, ncell, cid, start, order, offsets, indi
         cy = (cid[i] // ncell[2]) % ncell[1]
         cx = cid[i] // (ncell[2] * ncell[1])
         m = 0
-        base = 0 if count_only else offsets[i]
+        base = 0 if count_only else (offsets[i] if cap == 0 else i * cap)
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
         for a in range(nx):
             kx = _axis_cell(cx, a, ncell[0], periodic[0])
@@ -106,11 +106,19 @@ def _scan(pos, radius, length, periodic, ncell, cid, start, order, offsets, indi
                         dy = min_image(yi - pos[j, 1], length[1], periodic[1])
                         dz = min_image(zi - pos[j, 2], length[2], periodic[2])
                         if dx * dx + dy * dy + dz * dz < r2max:
-                            if not count_only:
+                            if not count_only and (cap == 0 or m < cap):
                                 indices[base + m] = j
                             m += 1
         counts[i] = m
     return counts
+
+
+@nb.njit(cache=True, parallel=True)
+def _compact(buf, cap, counts, offsets, indices):
+    for i in nb.prange(counts.shape[0]):
+        o = offsets[i]
+        for k in range(counts[i]):
+            indices[o + k] = buf[i * cap + k]
 
 
 @dataclass
@@ -130,7 +138,7 @@ class NeighbourList:
 
 
 def neighbour_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np.ndarray,
-                   periodic: np.ndarray) -> NeighbourList:
+                   periodic: np.ndarray, capacity: int = 0) -> NeighbourList:
     """All pairs closer than ``radius`` [m].
 
     Parameters
@@ -140,6 +148,9 @@ def neighbour_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: n
     box_lo, box_hi : (3,) box corners [m]; used on periodic axes (elsewhere the cells
         cover the particles' bounding box).
     periodic : (3,) bool, periodic axes. A periodic axis must be at least 2 radii long.
+    capacity : expected maximum number of neighbours of a particle. With 0 the cells are
+        scanned twice (count, then fill); otherwise once into a buffer of N x capacity
+        (rescanned with a larger one if a particle has more neighbours), then compacted.
     """
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     periodic = np.asarray(periodic, dtype=np.bool_)
@@ -168,9 +179,18 @@ def neighbour_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: n
                 cell[a] = (length[a] / ncell[a]) if periodic[a] else cell[a] * 2.0
     cid, start, order = _bin(pos, lo, cell, ncell)
     dummy = np.zeros(1, np.int64)
-    counts = _scan(pos, radius, length, periodic, ncell, cid, start, order, dummy, dummy, True)
     offsets = np.zeros(n + 1, np.int64)
-    np.cumsum(counts, out=offsets[1:])
-    indices = np.empty(offsets[-1], np.int64)
-    _scan(pos, radius, length, periodic, ncell, cid, start, order, offsets, indices, False)
+    if capacity > 0:
+        buf = np.empty(n * capacity, np.int64)
+        counts = _scan(pos, radius, length, periodic, ncell, cid, start, order, dummy, buf, False, capacity)
+        if n and counts.max() > capacity:
+            return neighbour_list(pos, radius, box_lo, box_hi, periodic, int(counts.max()))
+        np.cumsum(counts, out=offsets[1:])
+        indices = np.empty(offsets[-1], np.int64)
+        _compact(buf, capacity, counts, offsets, indices)
+    else:
+        counts = _scan(pos, radius, length, periodic, ncell, cid, start, order, dummy, dummy, True, 0)
+        np.cumsum(counts, out=offsets[1:])
+        indices = np.empty(offsets[-1], np.int64)
+        _scan(pos, radius, length, periodic, ncell, cid, start, order, offsets, indices, False, 0)
     return NeighbourList(offsets, indices, float(radius))
