@@ -80,3 +80,19 @@ def test_restart_bit_for_bit():
     b.advance(5)
     for k, v in a.state_arrays().items():
         np.testing.assert_array_equal(v, b.state_arrays()[k], err_msg=k)
+
+
+def test_xsph_velocity_matches_rates_correction():
+    """The XSPH velocity used in the continuity equation (§4.7) is v + the correction
+    that moves the particles."""
+    from mesosteel.sph import equations
+    from mesosteel.sph.neighbours import neighbour_list
+
+    m = build(periodic_gas(2, density="continuity", xsph=0.2))
+    _kick(m, np.random.default_rng(11))
+    nl = neighbour_list(m.pos, m.support, m.lo, m.hi, m.periodic)
+    out = np.empty_like(m.vel)
+    equations.xsph_velocity(m.pos, m.vel, m.mass, m.rho, m.kind, nl.offsets, nl.indices, m.length, m.periodic,
+                            m.kernel.code, m.h, m.dim, 0.2, False, out)
+    np.testing.assert_allclose(out, m.vel + m.dvx, rtol=0, atol=1e-13)
+    assert np.abs(m.dvx).max() > 1e-3  # the correction is not trivially zero

@@ -50,11 +50,13 @@ def summation_density(pos, mass, kind, offsets, idx, length, periodic, kcode, h,
 
 
 @nb.njit(cache=True, parallel=True)
-def rates(pos, vel, mass, rho, p, c, T, ftype, kind, offsets, idx, length, periodic,
+def rates(pos, vel, vcont, mass, rho, p, c, T, ftype, kind, offsets, idx, length, periodic,
           kcode, h, dim, alpha, beta, gravity, conductivity, lj_d, lj_r0, xsph_eps, wall_friction,
           acc, dudt, drhodt, dvx, phimax):
     """Right-hand sides of the momentum, energy and continuity equations, the XSPH velocity
-    correction and max |φ_ij| per particle (for the time step, Eq. 4.56)."""
+    correction and max |φ_ij| per particle (for the time step, Eq. 4.56). ``vcont`` is
+    the velocity used in the continuity equation (the XSPH velocity when XSPH is on, as
+    §4.7 asks; else ``vel``)."""
     n = pos.shape[0]
     eta2 = 0.01 * h * h
     for i in nb.prange(n):
@@ -118,7 +120,8 @@ def rates(pos, vel, mass, rho, p, c, T, ftype, kind, offsets, idx, length, perio
                 az -= mj * term * gz
                 vdotg = vx * gx + vy * gy + vz * gz
                 du += mj * (pi_r2 + 0.5 * visc) * vdotg
-                dr += mj / rhobar * vdotg
+                dr += mj / rhobar * ((vcont[i, 0] - vcont[j, 0]) * gx + (vcont[i, 1] - vcont[j, 1]) * gy
+                                     + (vcont[i, 2] - vcont[j, 2]) * gz)
                 kj = conductivity[ftype[j]]
                 if ki > 0.0 and kj > 0.0:
                     kij = 4.0 * ki * kj / (ki + kj)
@@ -150,6 +153,39 @@ def rates(pos, vel, mass, rho, p, c, T, ftype, kind, offsets, idx, length, perio
         dvx[i, 1] = xy
         dvx[i, 2] = xz
         phimax[i] = pm
+
+
+@nb.njit(cache=True, parallel=True)
+def xsph_velocity(pos, vel, mass, rho, kind, offsets, idx, length, periodic, kcode, h, dim, xsph_eps,
+                  wall_friction, out):
+    """XSPH velocity ṽ_i = v_i + ε Σ_j (m_j/ρ̄_ij)(v_j − v_i) W_ij (Eq. 4.57) into ``out``;
+    fixed and virtual particles keep v."""
+    for i in nb.prange(pos.shape[0]):
+        ox = vel[i, 0]
+        oy = vel[i, 1]
+        oz = vel[i, 2]
+        if kind[i] == 0:
+            for k in range(offsets[i], offsets[i + 1]):
+                j = idx[k]
+                if kind[j] == 2 and not wall_friction:
+                    continue
+                dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+                dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+                dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+                wij = kernel_w(kcode, np.sqrt(dx * dx + dy * dy + dz * dz), h, dim)
+                if kind[j] == 2:
+                    fac = xsph_eps * mass[i] / rho[i] * wij
+                    ox -= fac * vel[i, 0]
+                    oy -= fac * vel[i, 1]
+                    oz -= fac * vel[i, 2]
+                else:
+                    fac = xsph_eps * mass[j] / (0.5 * (rho[i] + rho[j])) * wij
+                    ox += fac * (vel[j, 0] - vel[i, 0])
+                    oy += fac * (vel[j, 1] - vel[i, 1])
+                    oz += fac * (vel[j, 2] - vel[i, 2])
+        out[i, 0] = ox
+        out[i, 1] = oy
+        out[i, 2] = oz
 
 
 @nb.njit(cache=True)

@@ -424,7 +424,13 @@ class SPH(Model):
         f = self.fluids
         eos.eos_kernel(rho, u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv,
                        self.p, self.c, self.T, self.s)
-        equations.rates(pos, vel, self.mass, rho, self.p, self.c, self.T, self.ftype_eos, self.kind,
+        vcont = vel
+        if not summation and s.xsph_epsilon > 0.0:
+            vcont = np.empty_like(vel)
+            equations.xsph_velocity(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices, self.length,
+                                    self.periodic, self.kernel.code, self.h, self.dim, s.xsph_epsilon,
+                                    self.case.virtual.friction, vcont)
+        equations.rates(pos, vel, vcont, self.mass, rho, self.p, self.c, self.T, self.ftype_eos, self.kind,
                         nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code, self.h, self.dim,
                         s.av_alpha, s.av_beta, self.gravity, f.conductivity, self.lj_d, self.lj_r0,
                         s.xsph_epsilon, self.case.virtual.friction,
