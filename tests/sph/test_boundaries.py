@@ -116,3 +116,21 @@ def test_check_flags_nan_particle():
     m.vel[1, 0] = np.nan
     with pytest.raises(ModelRangeError, match="velocity is not finite .*particle 1 at step 2"):
         m.check()
+
+
+def test_particles_structure_of_arrays():
+    from mesosteel.sph.particles import Particles, lattice
+
+    m = build(lone_particles([one(0.5, 0.5, 1.0, 0.0)],
+                             [{"start_m": [0.9, 0.0], "end_m": [0.9, 1.0], "boundary": "virtual"}]))
+    P = m.particles
+    assert isinstance(P, Particles) and P.dim == 2
+    assert m.pos is P.position and m.rho is P.density        # the model works on the arrays in place
+    for a in (P.position, P.velocity, P.mass, P.density, P.pressure, P.internal_energy, P.temperature, P.entropy):
+        assert a.flags.c_contiguous and a.dtype == np.float64 and a.shape[0] == P.n
+    assert P.virtual.sum() == (P.fluid_type == -1).sum() > 0 and not P.fixed.any()
+    assert P.positions().shape == (P.n, 2)
+    both = Particles.concatenate([P, P])
+    assert both.n == 2 * P.n
+    pts = lattice(np.zeros(3), np.array([1.0, 0.5, 0.0]), np.array([0.1, 0.1, 1.0]), 2)
+    assert pts.shape == (50, 3) and pts[:, 0].min() == pytest.approx(0.05)

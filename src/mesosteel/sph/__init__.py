@@ -16,5 +16,7 @@ Numba kernels serves 1D, 2D and 3D.
 from __future__ import annotations
 
 from .kernels import KERNELS, Kernel, get_kernel
+from .neighbours import NeighbourList, neighbour_list
+from .particles import Particles
 
-__all__ = ["KERNELS", "Kernel", "get_kernel"]
+__all__ = ["KERNELS", "Kernel", "get_kernel", "NeighbourList", "neighbour_list", "Particles"]

@@ -44,8 +44,8 @@ from ..model import Model, ParticleFrame, check_memory, choose_dt
 from . import boundaries, eos, equations
 from .kernels import KERNELS
 from .neighbours import neighbour_list
+from .particles import FIXED, FLUID, VIRTUAL, Particles, lattice
 
-FLUID, FIXED, VIRTUAL = 0, 1, 2
 Boundary = Literal["none", "periodic", "reflective"]
 
 
@@ -205,19 +205,17 @@ def _vec(values, dim, key) -> np.ndarray:
 
 
 def _lattice(lo, hi, spacing, dim, key) -> np.ndarray:
-    counts = []
     for a in range(dim):
-        n = int(round((hi[a] - lo[a]) / spacing[a]))
-        if n < 1:
+        if int(round((hi[a] - lo[a]) / spacing[a])) < 1:
             raise CaseError(f"{key}: region [{lo[a]:g}, {hi[a]:g}) on axis {a} holds no lattice point "
                             f"at spacing {spacing[a]:g}; widen the region or reduce spacing_m")
-        counts.append(n)
-    axes = [lo[a] + (np.arange(counts[a]) + 0.5) * spacing[a] for a in range(dim)]
-    grids = np.meshgrid(*axes, indexing="ij")
-    pts = np.zeros((int(np.prod(counts)), 3))
-    for a in range(dim):
-        pts[:, a] = grids[a].ravel()
-    return pts
+    return lattice(lo, hi, spacing, dim)
+
+
+def _alias(field: str, doc: str):
+    """Short model attribute for a particle array (``model.pos`` is ``model.particles.position``)."""
+    return property(lambda self: getattr(self.particles, field),
+                    lambda self, v: setattr(self.particles, field, v), doc=doc)
 
 
 # ======================================================================================
@@ -228,6 +226,19 @@ class SPH(Model):
     """Smoothed-particle hydrodynamics (thesis ch. 4)."""
 
     Config = SPHConfig
+
+    # the particle arrays under short names (the equations' symbols)
+    pos = _alias("position", "positions (N, 3) [m]")
+    vel = _alias("velocity", "velocities (N, 3) [m/s]")
+    mass = _alias("mass", "masses [kg]")
+    rho = _alias("density", "densities [kg/m^3]")
+    u = _alias("internal_energy", "internal energies [J/kg]")
+    p = _alias("pressure", "pressures [Pa]")
+    c = _alias("sound_speed", "sound speeds [m/s]")
+    T = _alias("temperature", "temperatures [K]")
+    s = _alias("entropy", "entropies [J/(kg K)]")
+    ftype = _alias("fluid_type", "fluid type (-1 for virtual particles)")
+    kind = _alias("kind", "0 fluid, 1 fixed, 2 virtual")
 
     def __init__(self, case: SPHConfig):
         super().__init__(case)
@@ -342,10 +353,9 @@ class SPH(Model):
             raise CaseError("block: no particles; add at least one [[block]]")
 
         cat = [np.concatenate([p[k] for p in parts]) for k in range(7)]
-        self.pos, self.vel, self.mass, self.rho, self.u, self.ftype, self.kind = cat
-        self.pos = np.ascontiguousarray(self.pos)
-        self.vel = np.ascontiguousarray(self.vel)
-        n = self.pos.shape[0]
+        self.particles = Particles(dim=d, position=cat[0], velocity=cat[1], mass=cat[2], density=cat[3],
+                                   internal_energy=cat[4], fluid_type=cat[5], kind=cat[6])
+        n = self.particles.n
         check_memory(n * 8 * 40 + 8 * n * 60, "block", "use fewer particles (larger spacing_m)")
         # virtual particles: mass and density of the first fluid (used only for XSPH friction)
         virt = self.kind == VIRTUAL
