@@ -6,11 +6,11 @@ import pytest
 from mesosteel.sph import eos
 
 
-def _run(code, rho, u, gamma=1.4, rho0=1000.0, b=1e5, chi=0.0, cv=2.0):
+def _run(code, rho, u, gamma=1.4, rho0=1000.0, b=1e5, chi=0.0, cv=2.0, pmin=-np.inf):
     n = rho.size
     p, c, T, s = (np.zeros(n) for _ in range(4))
     eos.eos_kernel(rho, u, np.zeros(n, np.int64), np.zeros(n, np.int8), np.array([code]), np.array([gamma]),
-                   np.array([rho0]), np.array([b]), np.array([chi]), np.array([cv]), p, c, T, s)
+                   np.array([rho0]), np.array([b]), np.array([chi]), np.array([cv]), np.array([pmin]), p, c, T, s)
     return p, c, T, s
 
 
@@ -41,6 +41,8 @@ def test_tait_with_background_pressure():
     eps = 1e-4
     dp = (_run(eos.TAIT, rho + eps, np.zeros(3), gamma=7.0)[0] - _run(eos.TAIT, rho - eps, np.zeros(3), gamma=7.0)[0]) / (2 * eps)
     np.testing.assert_allclose(c**2, dp, rtol=1e-7)
+    # pressure floor (free-surface clipping)
+    assert _run(eos.TAIT, rho, np.zeros(3), gamma=7.0, pmin=0.0)[0][0] == 0.0
     # inverse
     np.testing.assert_allclose(eos.tait_density(p, 1000.0, 1e5, 3e4, 7.0), rho, rtol=1e-13)
 

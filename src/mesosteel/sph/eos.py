@@ -13,7 +13,8 @@ c_v ln(T / 1 K) for the Tait fluid.
 
 Parameters travel to the kernels as arrays indexed by ``fluid_type``: ``code``
 (0 ideal gas, 1 Tait), ``gamma``, ``rho0`` [kg/m^3], ``b`` [Pa], ``chi`` [Pa],
-``cv`` [J/(kg K)], ``conductivity`` [W/(m K)].
+``cv`` [J/(kg K)], ``conductivity`` [W/(m K)], ``pmin`` [Pa] (Tait pressure floor, −inf
+for none).
 """
 from __future__ import annotations
 
@@ -37,12 +38,14 @@ class FluidTable:
     chi: np.ndarray
     cv: np.ndarray
     conductivity: np.ndarray
+    pmin: np.ndarray
 
 
 @nb.njit(cache=True, parallel=True)
-def eos_kernel(rho, u, ftype, kind, code, gamma, rho0, b, chi, cv, p, c, T, s):
+def eos_kernel(rho, u, ftype, kind, code, gamma, rho0, b, chi, cv, pmin, p, c, T, s):
     """Fill pressure ``p`` [Pa], sound speed ``c`` [m/s], temperature ``T`` [K] and entropy
-    ``s`` [J/(kg K)] from density and internal energy (virtual particles, kind 2, skipped)."""
+    ``s`` [J/(kg K)] from density and internal energy (virtual particles, kind 2, skipped).
+    Tait pressures are clipped from below at ``pmin``."""
     for i in nb.prange(rho.shape[0]):
         if kind[i] == 2:
             continue
@@ -56,7 +59,7 @@ def eos_kernel(rho, u, ftype, kind, code, gamma, rho0, b, chi, cv, p, c, T, s):
             s[i] = cv[f] * np.log(p[i] / rho[i] ** g) if p[i] > 0.0 else -np.inf
         else:
             x = rho[i] / rho0[f]
-            p[i] = b[f] * (x**g - 1.0) + chi[f]
+            p[i] = max(b[f] * (x**g - 1.0) + chi[f], pmin[f])
             c[i] = np.sqrt(g * b[f] / rho0[f] * x ** (g - 1.0))
             T[i] = u[i] / cv[f]
             s[i] = cv[f] * np.log(T[i]) if T[i] > 0.0 else 0.0

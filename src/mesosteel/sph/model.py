@@ -99,6 +99,8 @@ class FluidConfig(StrictModel):
     chi_Pa: float = Field(0.0, description="Tait background pressure χ [Pa]")
     cv_J_kgK: float = Field(1.0, gt=0, description="specific heat at constant volume c_v [J/(kg K)]; T = U/c_v")
     conductivity_W_mK: float = Field(0.0, ge=0, description="heat conductivity K [W/(m K)] (Eq. 4.76); 0 = off")
+    min_pressure_Pa: float | None = Field(
+        None, description="pressure floor [Pa] (e.g. 0 for free-surface water: no tensile attraction); none by default")
 
     @model_validator(mode="after")
     def _tait(self):
@@ -262,6 +264,7 @@ class SPH(Model):
             chi=np.array([f.chi_Pa for f in fl] or [0.0]),
             cv=np.array([f.cv_J_kgK for f in fl] or [1.0]),
             conductivity=np.array([f.conductivity_W_mK for f in fl] or [0.0]),
+            pmin=np.array([(-np.inf if f.min_pressure_Pa is None else f.min_pressure_Pa) for f in fl] or [-np.inf]),
         )
         assert self.fluids.code.size == nf
 
@@ -432,7 +435,7 @@ class SPH(Model):
             equations.summation_density(pos, self.mass, self.kind, nl.offsets, nl.indices, self.length,
                                         self.periodic, self.kernel.code, self.h, self.dim, rho)
         f = self.fluids
-        eos.eos_kernel(rho, u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv,
+        eos.eos_kernel(rho, u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
                        self.p, self.c, self.T, self.s)
         vcont = vel
         if not summation and s.xsph_epsilon > 0.0:
@@ -501,7 +504,7 @@ class SPH(Model):
             self.pos, self.vel, self.u, self.rho = xn, vn, un, rn
         # EOS at the final state (pressure, sound speed, temperature for output and dt)
         f = self.fluids
-        eos.eos_kernel(self.rho, self.u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv,
+        eos.eos_kernel(self.rho, self.u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
                        self.p, self.c, self.T, self.s)
 
     def _threads(self) -> int:
