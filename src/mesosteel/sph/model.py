@@ -573,7 +573,7 @@ class SPH(Model):
         m = self.mass[real]
         ke = 0.5 * float((m * (self.vel[real] ** 2).sum(1)).sum())
         ie = float((m * self.u[real]).sum())
-        pe = -float((m * (self.pos[real] @ self.gravity)).sum())
+        pe = -float((m * (self.pos[real] @ self.gravity)).sum()) + 0.0  # + 0.0: no "-0.0"
         return {"kinetic_J": ke, "internal_J": ie, "potential_J": pe, "total_J": ke + ie + pe}
 
     def front_position(self) -> float:
@@ -649,7 +649,8 @@ class SPH(Model):
         out = dict(e)
         out["dt_s"] = float(self.dt)
         out["max_speed_m_s"] = float(np.sqrt((self.vel**2).sum(1)).max())
-        out["front_m"] = self.front_position()
+        if (self.kind == FLUID).any():
+            out["front_m"] = self.front_position()
         return out
 
     def summary(self) -> dict:
