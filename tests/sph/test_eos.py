@@ -65,3 +65,28 @@ def test_hydrostatic_block_balances_gravity():
     assert slope == pytest.approx(-1000.0 * 9.81, rel=1e-12)
     # masses follow the density (mass = ρ Δx²)
     np.testing.assert_allclose(m.mass, m.rho * 0.01, rtol=1e-14)
+
+
+def test_per_fluid_parameters():
+    """Two Tait fluids with the thesis' rising-bubble parameters (§4.10.1): each particle's
+    pressure follows its own fluid's Eq. 4.59."""
+    from .conftest import build
+
+    d = {
+        "model": "sph",
+        "sph": {"dimension": 2, "h_m": 0.013, "density": "continuity"},
+        "fluids": {
+            "dense": {"eos": "tait", "gamma": 7.0, "rho0_kg_m3": 1000.0, "b_Pa": 28000.0, "chi_Pa": 0.0},
+            "light": {"eos": "tait", "gamma": 1.4, "rho0_kg_m3": 500.0, "b_Pa": 5000.0, "chi_Pa": 30000.0},
+        },
+        "domain": {"lo_m": [0.0, 0.0], "hi_m": [0.4, 0.2], "boundary": "reflective"},
+        "block": [
+            {"fluid": "dense", "lo_m": [0.0, 0.0], "hi_m": [0.2, 0.2], "spacing_m": 0.01, "density_kg_m3": 1010.0},
+            {"fluid": "light", "lo_m": [0.2, 0.0], "hi_m": [0.4, 0.2], "spacing_m": 0.01, "density_kg_m3": 495.0},
+        ],
+    }
+    m = build(d)
+    dense = m.ftype == 0
+    np.testing.assert_allclose(m.p[dense], 28000.0 * (1.01**7 - 1), rtol=1e-13)
+    np.testing.assert_allclose(m.p[~dense], 5000.0 * (0.99**1.4 - 1) + 30000.0, rtol=1e-13)
+    assert m.frame().attributes["fluid_type"].tolist().count(1) == (~dense).sum() == 400
