@@ -95,3 +95,18 @@ def test_other_kernels(kernel, h, sod):
     assert l1 <= 0.015               # 1.5x the cubic-spline acceptance figure
     assert l1 > l1_error(sod[0])     # worse than the cubic spline, as the thesis reports
     assert abs(m.energies()["total_J"] - e0) <= 5e-3 * abs(e0)
+
+
+@pytest.mark.slow
+def test_sod_2d_strip():
+    """The 2D tube (a strip periodic in y, 6,240 particles, ~20 s): same acceptance as 1D;
+    the transverse velocity stays ≪ u* (lattice symmetry) and y-momentum at round-off."""
+    m = build(case_dict("sph_sod_2d"))
+    e0 = m.energies()["total_J"]
+    m.advance(400)
+    assert m.time == T_END
+    assert l1_error(m) <= 0.01                                   # measured 0.0060
+    assert abs(m.energies()["total_J"] - e0) <= 1e-3 * abs(e0)   # measured 2e-6
+    fl = m.kind == 0
+    assert np.abs(m.vel[fl, 1]).max() < 0.01 * 0.6731            # measured 0.004 m/s
+    assert abs(m.momentum()[1]) < 1e-14
