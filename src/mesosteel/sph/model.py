@@ -691,4 +691,6 @@ class SPH(Model):
     def tables(self) -> dict[str, dict[str, np.ndarray]]:
         ser = np.array(self.series, float).reshape(-1, 7)
         cols = ["step", "time_s", "front_m", "kinetic_J", "internal_J", "potential_J", "total_J"]
-        return {"series": {c: ser[:, k] for k, c in enumerate(cols)}}
+        out = {c: ser[:, k] for k, c in enumerate(cols)}
+        out["step"] = ser[:, 0].astype(np.int64)
+        return {"series": out}
