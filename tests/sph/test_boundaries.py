@@ -101,6 +101,8 @@ def test_case_errors_name_the_key():
         d = lone_particles([one(0.5, 0.5, 0, 0)])
         d["sph"]["kernel"] = "gauss"
         build(d)
+    with pytest.raises(CaseError, match="outside the reflective box"):
+        build(lone_particles([one(1.2, 0.5, 0, 0)]))
     with pytest.raises(CaseError, match="periodic axis"):
         d = lone_particles([one(0.5, 0.5, 0, 0)], boundary="periodic")
         d["sph"]["h_m"] = 0.3

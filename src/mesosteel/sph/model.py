@@ -301,6 +301,11 @@ class SPH(Model):
             pts = _lattice(lo, hi, sp, d, key)
             n = pts.shape[0]
             kind = {"fluid": FLUID, "fixed": FIXED, "virtual": VIRTUAL}[blk.kind]
+            if kind == FLUID:
+                for a in range(d):
+                    if bnd[a] == "reflective" and (pts[:, a].min() < self.lo[a] or pts[:, a].max() > self.hi[a]):
+                        raise CaseError(f"{key}: fluid particles outside the reflective box on axis {a} "
+                                        f"([{self.lo[a]:g}, {self.hi[a]:g}]); move the block inside domain.lo_m/hi_m")
             if kind == VIRTUAL:
                 ft = -1
             else:
