@@ -136,3 +136,18 @@ def test_particles_structure_of_arrays():
     assert both.n == 2 * P.n
     pts = lattice(np.zeros(3), np.array([1.0, 0.5, 0.0]), np.array([0.1, 0.1, 1.0]), 2)
     assert pts.shape == (50, 3) and pts[:, 0].min() == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize("where", ["box", "segment"])
+def test_mirror_reflection(where):
+    """``reflection = "mirror"``: the particle ends at the mirror image of where it would
+    have gone, so after a bounce it is exactly where a specular ray would be."""
+    obst = [] if where == "box" else [{"start_m": [0.5, 0.0], "end_m": [0.5, 1.0]}]
+    x0 = 0.95 if where == "box" else 0.45
+    d = lone_particles([one(x0, 0.5, 10.0, 0.0)], obst)
+    d["domain"]["reflection"] = "mirror"
+    m = build(d)
+    m.advance(10)  # 0.1 m of travel from x0, bouncing at the wall 0.05 m away
+    wall = 1.0 if where == "box" else 0.5
+    assert m.pos[0, 0] == pytest.approx(wall - (0.1 - (wall - x0)), abs=1e-12)
+    assert m.vel[0, 0] == -10.0 and m.n_reflections == 1

@@ -53,9 +53,10 @@ def test_energy_budget(run):
     not move, reflections keep |v|); the residual is the time-integration error."""
     m, e0, walls = run
     if walls == "reflective":
-        # §4.9's bounce-back puts a particle back to its previous position, which is not
-        # energy-conserving (it gains m g |v| dt per bounce on the floor); measured +4 % of
-        # the released energy at T = 1, documented in docs/parts/sph-validation.md
+        # §4.9's bounce-back moves a particle discontinuously (back to its previous position,
+        # or to its mirror image), changing its potential and compression energy without
+        # the forces doing that work; measured +4.0 % (+4.7 % mirrored) of the released
+        # energy at T = 1, documented in docs/parts/sph-validation.md
         pytest.skip("bounce-back walls do not conserve energy by construction")
     e = m.energies()
     released = e0["potential_J"] - e["potential_J"]

@@ -121,6 +121,9 @@ class DomainConfig(StrictModel):
     hi_m: list[float] = Field(description="upper box corner [m], one entry per dimension")
     boundary: Boundary | list[Boundary] = Field(
         "none", description="none, periodic or reflective; one for all axes or a list per axis")
+    reflection: Literal["previous", "mirror"] = Field(
+        "previous", description="reflective walls: back to the previous position (§4.9) or to the mirror "
+        "image across the wall (specular, energy-conserving)")
 
 
 class HotSpot(StrictModel):
@@ -469,7 +472,8 @@ class SPH(Model):
     def _boundaries(self, pos_new, pos_old, vel):
         if self.reflective.any() or self.segments.shape[0]:
             self.n_reflections += int(boundaries.reflect(pos_new, pos_old, vel, self.kind, self.lo, self.hi,
-                                                         self.reflective, self.segments))
+                                                         self.reflective, self.segments,
+                                                         self.case.domain.reflection == "mirror"))
         if self.periodic.any():
             boundaries.wrap_periodic(pos_new, self.lo, self.length, self.periodic)
 
