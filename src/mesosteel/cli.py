@@ -74,6 +74,39 @@ def _cmd_info(args) -> int:
     return 0
 
 
+def _cmd_plot(args) -> int:
+    import json as _json
+
+    from .io.frames import list_outputs, load_frame
+    from .io.preview import plot_frame, scalar_items, write_movie
+
+    run_dir = Path(args.dir)
+    files = list_outputs(run_dir)
+    if not files:
+        raise MesosteelError(f"{args.dir}: no outputs (fields/*.h5 or particles/*.h5); is it the --out DIR of a run?")
+    frame, step, time = load_frame(files[-1])
+    names = list(scalar_items(frame))
+    name = args.field or names[0]
+    if name not in names:
+        raise MesosteelError(f"--field {name}: not in this run's outputs; choose one of {', '.join(names)}")
+    summary = run_dir / "summary.json"
+    time_unit = _json.loads(summary.read_text()).get("time_unit", "") if summary.is_file() else ""
+    if args.movie:
+        out = Path(args.out) if args.out else run_dir / f"{name}.gif"
+        write_movie(out, files, name, fps=args.fps, time_unit=time_unit)
+    else:
+        if args.step is not None:
+            match = [f for f in files if load_frame(f)[1] == args.step]
+            if not match:
+                raise MesosteelError(f"--step {args.step}: no output at that step; outputs are at steps "
+                                     + ", ".join(str(int(f.stem.split('_')[-1])) for f in files))
+            frame, step, time = load_frame(match[0])
+        out = Path(args.out) if args.out else run_dir / "previews" / f"{name}_{step:08d}.png"
+        plot_frame(out, frame, name, step, time, time_unit)
+    print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -104,6 +137,15 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("dir")
     i.add_argument("--json", action="store_true")
     i.set_defaults(func=_cmd_info)
+
+    pl = sub.add_parser("plot", help="plot a run's outputs (a PNG of one output, or a GIF movie of all)")
+    pl.add_argument("dir", help="a run directory")
+    pl.add_argument("--field", help="field or particle attribute (default: the first)")
+    pl.add_argument("--step", type=int, help="which output (default: the last)")
+    pl.add_argument("--movie", action="store_true", help="an animated GIF over all outputs")
+    pl.add_argument("--fps", type=int, default=8, help="frames per second of the movie")
+    pl.add_argument("--out", help="output file (default: DIR/previews/FIELD_STEP.png or DIR/FIELD.gif)")
+    pl.set_defaults(func=_cmd_plot)
 
     for mod in _AREA_CLIS:
         try:

@@ -70,6 +70,33 @@ def read_frame(path: Path) -> dict:
     return out
 
 
+def load_frame(path: Path):
+    """Read an output file back as a ``(GridFrame | ParticleFrame, step, time)`` triple."""
+    with h5py.File(path, "r") as f:
+        step, time, unit = int(f.attrs["step"]), float(f.attrs["time"]), str(f.attrs["length_unit"])
+        units = {k: str(f[k].attrs["unit"]) for k in f.keys() if "unit" in f[k].attrs}
+        if f.attrs["kind"] == "fields":
+            frame = GridFrame(fields={k: f[k][...].T for k in f.keys()}, spacing=tuple(f.attrs["spacing"]),
+                              origin=tuple(f.attrs["origin"]), length_unit=unit, units=units)
+        else:
+            dim = int(f.attrs["dim"])
+            attrs = {}
+            for k in f.keys():
+                if k == "positions":
+                    continue
+                a = f[k][...]
+                attrs[k] = a[:, :dim] if a.ndim == 2 else a
+            frame = ParticleFrame(positions=f["positions"][:, :dim], attributes=attrs, length_unit=unit, units=units)
+    return frame, step, time
+
+
+def list_outputs(run_dir: Path) -> list[Path]:
+    """The output files of a run directory, in step order (fields or particles)."""
+    run_dir = Path(run_dir)
+    files = sorted((run_dir / "fields").glob("fields_*.h5")) or sorted((run_dir / "particles").glob("particles_*.h5"))
+    return files
+
+
 def _xdmf_type(arr: np.ndarray) -> tuple[str, int]:
     if arr.dtype.kind == "f":
         return "Float", arr.dtype.itemsize
