@@ -151,22 +151,27 @@ def main():
         err = float(np.abs(a - b).max())
         assert np.array_equal(ia, ib) and err < 1e-12, f"kernels disagree: {err}"
         cells = n ** 3 * args.steps
-        res = {}
-        for name, fn in (("numba", run_numba), ("c_openmp", run_c)):
-            best = np.inf
-            for _ in range(args.repeats):
+        # interleave the two kernels so that load from other processes on a shared machine
+        # hits both alike; report the best rate of each and the median of the paired ratios
+        times = {"numba": [], "c_openmp": []}
+        for _ in range(args.repeats):
+            for name, fn in (("numba", run_numba), ("c_openmp", run_c)):
                 p, i = phi0.copy(), ids0.copy()
                 t = time.perf_counter()
                 fn(p, i, args.steps)
-                best = min(best, time.perf_counter() - t)
-            res[name] = cells / best
+                times[name].append(time.perf_counter() - t)
+        res = {k: cells / min(v) for k, v in times.items()}
+        paired = float(np.median(np.array(times["c_openmp"]) / np.array(times["numba"])))
+        plate_cells = int(np.count_nonzero(m.grid.interior(m.ids) > m.n_grains))
         threads = numba.get_num_threads()
         print(f"grid {n}^3, {args.steps} steps, best of {args.repeats}, numba threads {threads}, "
               f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'default')}, C: {how}")
-        print(f"max |phi_numba - phi_c| after 5 steps: {err:.2e}")
+        print(f"plate cells {plate_cells} of {n ** 3} ({plate_cells / n ** 3:.1%}); "
+              f"max |phi_numba - phi_c| after 5 steps: {err:.2e}")
         print(f"numba    {res['numba']:.3e} cell-updates/s")
         print(f"C/OpenMP {res['c_openmp']:.3e} cell-updates/s")
-        print(f"ratio numba/C = {res['numba'] / res['c_openmp']:.2f}")
+        print(f"ratio numba/C = {res['numba'] / res['c_openmp']:.2f} (best rates), "
+              f"{paired:.2f} (median of {args.repeats} interleaved pairs)")
 
 
 if __name__ == "__main__":

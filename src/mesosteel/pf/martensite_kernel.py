@@ -110,15 +110,18 @@ def step_kernel(phi, ids, phi_new, ids_new, dforce, parent, Q, n_grains, w,
                     # austenite: join the plate of this grain with the largest neighbouring phi
                     best = -1
                     bphi = claim
-                    for m in range(27):
-                        q = np.uint64(base + k + offs[m])
-                        b = idf[q]
-                        if b > n_grains:
-                            if parent[b] == a:
-                                pb = ph[q]
-                                if pb > bphi:
-                                    bphi = pb
-                                    best = b
+                    for di in range(-1, 2):
+                        for dj in range(-1, 2):
+                            row = base + k + di * sx + dj * sy
+                            for dk in range(-1, 2):
+                                q = np.uint64(row + dk)
+                                b = idf[q]
+                                if b > n_grains:
+                                    if parent[b] == a:
+                                        pb = ph[q]
+                                        if pb > bphi:
+                                            bphi = pb
+                                            best = b
                     if best < 0:
                         phn[c] = p0
                         idn[c] = a
