@@ -198,6 +198,7 @@ class Martensite(Model):
     """Martensite plates growing in polycrystalline austenite (see the module docstring)."""
 
     Config = MartensiteConfig
+    time_unit = "s"
 
     def __init__(self, case: MartensiteConfig):
         super().__init__(case)
