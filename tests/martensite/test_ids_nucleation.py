@@ -147,3 +147,18 @@ def test_range_check_names_the_cell():
     m.phi[3, 4, 5] = 1.5
     with pytest.raises(ModelRangeError, match=r"phi left \[-0.1, 1.1\].*cell \(2, 3, 4\)"):
         m.check()
+
+
+def test_voronoi_kernel_matches_kdtree():
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(0)
+    seeds = rng.random((20, 3)) * [13, 11, 9]
+    lab = voronoi_labels((13, 11, 9), seeds)
+    pts = np.indices((13, 11, 9)).reshape(3, -1).T.astype(float)
+    d, idx = cKDTree(seeds).query(pts, k=2)
+    clear = d[:, 1] - d[:, 0] > 1e-9  # away from exact ties
+    assert np.array_equal(lab.ravel()[clear], idx[clear, 0] + 1)
+    many = rng.random((80, 3)) * [13, 11, 9]  # k-d tree path
+    lab2 = voronoi_labels((13, 11, 9), many)
+    assert lab2.min() >= 1 and lab2.max() <= 80

@@ -8,14 +8,39 @@ coordinates are cell indices (cell i has its centre at i), 0-based.
 """
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 from scipy.spatial import cKDTree
 
 
+@nb.njit(cache=True, parallel=True)
+def _nearest_kernel(out, seeds):
+    nx, ny, nz = out.shape
+    for i in nb.prange(nx):
+        for j in range(ny):
+            for k in range(nz):
+                best = 0
+                bd = np.inf
+                for s in range(seeds.shape[0]):
+                    d = (i - seeds[s, 0]) ** 2 + (j - seeds[s, 1]) ** 2 + (k - seeds[s, 2]) ** 2
+                    if d < bd:
+                        bd = d
+                        best = s
+                out[i, j, k] = best + 1
+
+
 def voronoi_labels(shape, seeds) -> np.ndarray:
     """Grain label 1..len(seeds) of every cell: the nearest seed (cell-index coordinates,
-    non-periodic). Returns int64 of ``shape``."""
-    seeds = np.asarray(seeds, dtype=float).reshape(-1, len(shape))
+    non-periodic; ties go to the lower label). Returns int64 of ``shape`` (3D).
+
+    A brute-force Numba kernel for up to 64 seeds, a k-d tree beyond.
+    """
+    seeds = np.ascontiguousarray(np.asarray(seeds, dtype=float).reshape(-1, 3))
+    shape = tuple(int(n) for n in shape)
+    if len(seeds) <= 64:
+        out = np.empty(shape, dtype=np.int64)
+        _nearest_kernel(out, seeds)
+        return out
     grids = np.meshgrid(*[np.arange(n, dtype=float) for n in shape], indexing="ij")
     pts = np.column_stack([g.ravel() for g in grids])
     _, idx = cKDTree(seeds).query(pts)
