@@ -162,3 +162,15 @@ def test_voronoi_kernel_matches_kdtree():
     many = rng.random((80, 3)) * [13, 11, 9]  # k-d tree path
     lab2 = voronoi_labels((13, 11, 9), many)
     assert lab2.min() >= 1 and lab2.max() <= 80
+
+
+def test_K_from_the_thermo_module():
+    """With mesosteel.thermo (Gustafson 1985) and 1.0e-6 m3/mol, K at 673.15 K is the NOTES'
+    -1780 and -1336 J/mol Fe x 1e6 for x = 0.0111 and 0.0211 (NOTES quote 4 digits: 1 J/mol)."""
+    pytest.importorskip("mesosteel.thermo")
+    for x, K_ref in ((0.0111, -1780e6), (0.0211, -1336e6)):
+        m = make_model({"grid": {"shape": [12, 12, 12]},
+                        "material": {"K_J_m3": None, "carbon_mole_fraction": x, "temperature_K": 673.15,
+                                     "molar_volume_m3": 1.0e-6, "shear_modulus_Pa": 67e9}})
+        assert abs(m.K - K_ref) < 1e6
+        assert 0 < m.aspect0 < 0.0455

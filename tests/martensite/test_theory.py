@@ -79,3 +79,10 @@ def test_predicted_normals_24_distinct():
     assert cosines.max() < 1 - 1e-6
     # for a scaled-rotation H the normal is H's third row (NOTES: ~26 deg from {3 15 10})
     np.testing.assert_allclose(abs(n1 @ H[2] / np.linalg.norm(H[2])), 1, atol=1e-9)
+
+
+def test_aspect_ratio_at_400C_thesis_numbers():
+    # §3.4: T = 673.15 K, mu = 67 GPa, sigma_p = 0.285, K = -1.8e9 and -1.4e9 Pa (printed
+    # rounded) give c/a = 0.0244 and 0.019 (printed to 3 and 2 significant digits)
+    assert round(aspect_ratio(-1.8e9, 67e9), 4) == 0.0244
+    assert round(aspect_ratio(-1.4e9, 67e9), 3) == 0.019
