@@ -48,6 +48,7 @@ from ..crystal import (
 from ..errors import CaseError, ModelRangeError
 from ..model import GridFrame, Model, choose_dt
 from . import martensite_theory as th
+from .base import kernel_threads
 from .grid import Grid
 from .martensite_kernel import isotropic_weights, step_kernel
 from .microstructure import boundary_mask, voronoi_labels
@@ -432,6 +433,10 @@ class Martensite(Model):
         rec = self.case.analysis.record_every
         if self.step == 0 and not self.history["step"]:
             self._record()
+        with kernel_threads(self.grid.n_cells):  # one thread for small grids (pf.base)
+            self._advance(nsteps, rec)
+
+    def _advance(self, nsteps: int, rec: int) -> None:
         for _ in range(nsteps):
             if self.step > 0:
                 self._nucleate(self.step)
