@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from conftest import THESIS_EULER_1, make_model  # noqa: E402
+from martensite_helpers import THESIS_EULER_1, make_model  # noqa: E402
 
 from mesosteel.config import load_case  # noqa: E402
 from mesosteel.registry import get_model_class  # noqa: E402

@@ -9,7 +9,7 @@ from mesosteel.errors import CaseError
 from mesosteel.pf.microstructure import boundary_mask, grain_ids, voronoi_labels
 from mesosteel.pf.nucleation import seed_profile
 
-from conftest import THESIS_EULER_1, THESIS_EULER_2, make_model
+from martensite_helpers import THESIS_EULER_1, THESIS_EULER_2, make_model
 
 
 def test_seed_profile_app_d():

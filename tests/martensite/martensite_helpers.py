@@ -1,6 +1,4 @@
-import numpy as np
-import pytest
-
+"""Helpers shared by the martensite tests (a module with a unique name, not a conftest)."""
 from mesosteel.config import load_case
 from mesosteel.registry import get_model_class
 
@@ -25,8 +23,3 @@ def single_plate(n=40, variant=1, euler=(0.0, 0.0, 0.0), **pf):
         "microstructure": {"orientations": [list(euler)]},
         "nucleation": {"seeds": [{"position": [(n - 1) / 2] * 3, "variant": variant}]},
     })
-
-
-@pytest.fixture
-def plate_factory():
-    return single_plate
