@@ -217,6 +217,36 @@ def part_figures(out):
         fig.savefig(img / f"martensite-{stem}.png", dpi=90)
         plt.close(fig)
         made.append(f"martensite-{stem}.png")
+    f = out / "variants24.json"
+    if f.exists():
+        rows = json.loads(f.read_text())["result"]["thesis_grain_1"]
+        fig, ax = plt.subplots(figsize=(4.2, 4.2))
+
+        def stereo(v):
+            v = np.asarray(v, dtype=float)
+            v = v * np.where(v[:, 2:3] < 0, -1.0, 1.0)  # upper hemisphere (planes: n ~ -n)
+            return v[:, 0] / (1 + v[:, 2]), v[:, 1] / (1 + v[:, 2])
+
+        pred = np.array([[r[f"predicted_normal_{a}"] for a in "xyz"] for r in rows])
+        meas = np.array([[r[f"measured_normal_{a}"] for a in "xyz"] for r in rows])
+        ax.add_patch(plt.Circle((0, 0), 1, fill=False, color="k", lw=0.8))
+        px, py = stereo(pred)
+        mx, my = stereo(meas)
+        ax.scatter(px, py, s=60, facecolors="none", edgecolors="C0", label="predicted (eigenvector of Q)")
+        ax.scatter(mx, my, s=14, marker="x", color="C3", label="simulated (thinnest axis)")
+        for k, (x, y) in enumerate(zip(px, py), 1):
+            ax.annotate(str(k), (x, y), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        ax.set_aspect("equal")
+        ax.set_xlim(-1.05, 1.05)
+        ax.set_ylim(-1.05, 1.05)
+        ax.axis("off")
+        ax.legend(loc="lower center", fontsize=7, bbox_to_anchor=(0.5, -0.08))
+        ax.set_title("habit-plane normals of the 24 variants, grain (0.2989, 0.8115, 0.6463)\n"
+                     "stereographic projection, sample frame; 64³, S = 48", fontsize=8)
+        fig.tight_layout()
+        fig.savefig(img / "martensite-normals.png", dpi=90)
+        plt.close(fig)
+        made.append("martensite-normals.png")
     fig, ax = plt.subplots(figsize=(4.5, 3))
     for stem in ("boundary", "twograins"):
         f = out / f"{stem}.json"
