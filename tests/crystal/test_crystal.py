@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 
 from mesosteel.crystal import (
-    ALLOYS,
     correspondence_matrix,
     cube_rotations,
     euler_to_matrix,

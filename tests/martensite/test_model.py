@@ -7,7 +7,7 @@ from mesosteel.errors import CaseError
 from mesosteel.model import GridFrame
 from mesosteel.pf.martensite_analysis import analyse_plates
 
-from martensite_helpers import THESIS_EULER_1, THESIS_EULER_2, make_model, single_plate
+from martensite_helpers import THESIS_EULER_1, make_model, single_plate
 
 # Grid and step count of the fast tests: a 40^3 grid and 150 steps grow the App. D seed
 # into a plate of ~3000 cells (semi-axes ~2.5 x 17 x 17 cells), clear of the domain faces.

@@ -30,7 +30,6 @@ Time in s, lengths in m, energies in J/m³. Explicit Euler; the time step is
 """
 from __future__ import annotations
 
-import math
 from typing import Literal
 
 import numpy as np
@@ -41,7 +40,6 @@ from ..crystal import (
     ALLOYS,
     cube_rotations,
     euler_to_matrix,
-    matrix_to_euler,
     random_orientations,
     sample_frame_operator,
 )
@@ -344,8 +342,7 @@ class Martensite(Model):
 
     def variant_operators(self, grain: int) -> np.ndarray:
         """The 24 sample-frame operators A_k = H R_k Gᵀ of grain ``grain`` (24, 3, 3)."""
-        HR = self.H[None] @ cube_rotations()
-        return HR @ self.G[grain].T[None]
+        return sample_frame_operator(self.G[grain], self.H[None] @ cube_rotations())
 
     def _choose_variant(self, grain: int, how) -> int:
         if isinstance(how, int):
