@@ -174,3 +174,9 @@ def test_K_from_the_thermo_module():
                                      "molar_volume_m3": 1.0e-6, "shear_modulus_Pa": 67e9}})
         assert abs(m.K - K_ref) < 1e6
         assert 0 < m.aspect0 < 0.0455
+
+
+def test_best_variant_needs_a_stress():
+    with pytest.raises(CaseError, match="best"):
+        make_model({"grid": {"shape": [12, 12, 12]},
+                    "nucleation": {"seeds": [{"position": [6, 6, 6], "variant": "best"}]}})

@@ -225,6 +225,10 @@ class Martensite(Model):
         except ValueError as exc:
             raise CaseError(f"material.K_J_m3 = {self.K:g}: {exc}; use a more negative K") from None
         self.sigma = np.array(case.stress.sigma_Pa, dtype=float)
+        uses_best = case.nucleation.boundary_variant == "best" and case.nucleation.boundary_every
+        if not np.any(self.sigma) and (uses_best or any(s.variant == "best" for s in case.nucleation.seeds)):
+            raise CaseError("nucleation: variant = 'best' picks the largest interaction with the applied stress; "
+                            "set stress.sigma_Pa or use 'random' or a variant number")
 
         # --- microstructure -------------------------------------------------------------
         shape = self.grid.shape
