@@ -104,7 +104,7 @@ def main():
     out_nb = g.zeros()
     src = np.zeros((1, 1, 1))
     results["numba"] = best_time(lambda: allen_cahn_step(phi, out_nb, p["L"], p["kappa"], p["W"], p["a"], p["b"],
-                                                         p["inv_dx2"], p["dt"], src, False), args.repeat)
+                                                         p["inv_dx2"], p["dt"], src, False, 1, n + 1), args.repeat)
     out_np = g.zeros()
     results["numpy"] = best_time(lambda: numpy_step(phi, out_np, **p), max(3, args.repeat // 4))
     tmp = Path(tempfile.mkdtemp(prefix="mesosteel-bench-"))

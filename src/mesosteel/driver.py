@@ -8,6 +8,10 @@ the progress bar and the log; the model owns the physics. Data flow::
 
 Restart (``--restart DIR``) reads ``DIR/case.toml`` and the newest checkpoint and continues
 with the same schedule, so the result is bit-for-bit that of an uninterrupted run.
+
+Distributed runs (mpiexec): every rank runs this loop and the model's collective calls
+(``frame``, ``state_arrays``, ``diagnostics``, ``check``); only rank 0 writes files, logs
+and shows progress; the stop flag of a signal is agreed by a reduction each chunk.
 """
 from __future__ import annotations
 
@@ -32,6 +36,7 @@ from .io.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
 from .io.frames import frame_kind, write_frame, write_xdmf
 from .io.preview import plot_diagnostics, write_previews
 from .model import Model
+from .parallel.comm import get_comm, mpi_max
 from .registry import get_model_class
 
 log = logging.getLogger("mesosteel")
@@ -40,7 +45,20 @@ log = logging.getLogger("mesosteel")
 # --------------------------------------------------------------------------------------
 # run directory
 
-def _prepare_out(out: Path, force: bool) -> None:
+def _prepare_out(out: Path, force: bool, comm) -> None:
+    """Create DIR on rank 0 (the same error on every rank if it cannot be used)."""
+    err = None
+    if comm.rank == 0:
+        try:
+            _prepare_out_root(out, force)
+        except OutputError as exc:
+            err = str(exc)
+    err = comm.bcast(err, root=0)
+    if err:
+        raise OutputError(err)
+
+
+def _prepare_out_root(out: Path, force: bool) -> None:
     if out.exists() and any(out.iterdir()):
         if not force:
             raise OutputError(
@@ -125,7 +143,10 @@ class _Progress:
 
 
 @contextlib.contextmanager
-def _logging(out: Path, console: bool):
+def _logging(out: Path, console: bool, root: bool = True):
+    if not root:
+        yield
+        return
     log.setLevel(logging.INFO)
     handlers = [logging.FileHandler(out / "run.log")]
     handlers[0].setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
@@ -171,6 +192,8 @@ class Run:
         self.case = case
         self.out = out
         self.model = model
+        self.comm = get_comm()
+        self.root = self.comm.rank == 0
         self.kind = None
         h = history or {}
         self.diag_rows: list[dict] = h.get("diagnostics", [])
@@ -185,15 +208,17 @@ class Run:
     # outputs -------------------------------------------------------------------------
     def output(self, previews: bool) -> None:
         m = self.model
-        frame = m.frame()
-        self.kind = frame_kind(frame)
-        rel = f"{self.kind}/{self.kind}_{m.step:08d}.h5"
-        write_frame(self.out / rel, frame, m.step, m.time)
-        self.entries = [e for e in self.entries if e[0] < m.step] + [[m.step, m.time, rel]]
-        write_xdmf(self.out / f"{self.kind}.xdmf", [tuple(e) for e in self.entries])
+        frame = m.frame()  # collective: gathered on rank 0
         row = {"step": m.step, "time": m.time}
-        row.update({k: float(v) for k, v in m.diagnostics().items()})
+        row.update({k: float(v) for k, v in m.diagnostics().items()})  # collective
         self.diag_rows = [r for r in self.diag_rows if r["step"] < m.step] + [row]
+        self.kind = self.kind or self.comm.bcast(frame_kind(frame) if self.root else None, root=0)
+        rel = f"{self.kind}/{self.kind}_{m.step:08d}.h5"
+        self.entries = [e for e in self.entries if e[0] < m.step] + [[m.step, m.time, rel]]
+        if not self.root:
+            return
+        write_frame(self.out / rel, frame, m.step, m.time)
+        write_xdmf(self.out / f"{self.kind}.xdmf", [tuple(e) for e in self.entries])
         _write_csv(self.out / "diagnostics.csv", self.diag_rows)
         if previews:
             write_previews(self.out / "previews", frame, m.step, m.time, getattr(m, "time_unit", ""))
@@ -209,9 +234,11 @@ class Run:
         m = self.model
         meta = {
             "model": m.case.model, "step": m.step, "time": m.time, "dt": m.dt, "rng": m.rng_state(),
-            "history": self.history(), "version": __version__,
+            "history": self.history(), "version": __version__, "ranks": self.comm.size,
         }
-        write_checkpoint(self.out / "checkpoints", m.step, m.state_arrays(), meta, keep=self.case.run.keep_checkpoints)
+        arrays = m.state_arrays()  # collective: global arrays on rank 0
+        if self.root:
+            write_checkpoint(self.out / "checkpoints", m.step, arrays, meta, keep=self.case.run.keep_checkpoints)
 
     def summary(self, status: str) -> dict:
         m = self.model
@@ -226,20 +253,24 @@ class Run:
             "mesosteel_version": __version__, "out": str(self.out),
         }
         try:
-            s.update(m.summary())
+            s.update(m.summary())  # collective where it reduces
         except MesosteelError:
             raise
         except Exception as exc:  # a summary must not hide the run's own outcome
             s["summary_error"] = repr(exc)
-        atomic_write_text(self.out / "summary.json", json.dumps(_jsonable(s), indent=2) + "\n")
+        s["ranks"] = self.comm.size
+        if self.root:
+            atomic_write_text(self.out / "summary.json", json.dumps(_jsonable(s), indent=2) + "\n")
         return s
 
     def finish(self, status: str) -> dict:
         s = self.summary(status)
-        if self.diag_rows and len(self.diag_rows) > 1:
-            plot_diagnostics(self.out / "previews" / "diagnostics.png", self.diag_rows)
-        for name, cols in self.model.tables().items():
-            write_table(self.out / f"{name}.csv", cols)
+        tables = self.model.tables()
+        if self.root:
+            if self.diag_rows and len(self.diag_rows) > 1:
+                plot_diagnostics(self.out / "previews" / "diagnostics.png", self.diag_rows)
+            for name, cols in tables.items():
+                write_table(self.out / f"{name}.csv", cols)
         return s
 
     # loop ----------------------------------------------------------------------------
@@ -252,7 +283,7 @@ class Run:
         if fresh:
             self.output(previews=previews_every)
         flag: dict = {}
-        bar = _Progress(progress, total, m.step, self.case.name or m.case.model)
+        bar = _Progress(progress and self.root, total, m.step, self.case.name or m.case.model)
         log.info("model %s, %d updates/step, dt = %.6g, steps %d -> %d", m.case.model, m.n_updates, m.dt, m.step, total)
         try:
             with _signals(flag):
@@ -270,6 +301,8 @@ class Run:
                     if m.step % ck_every == 0 or last:
                         self.checkpoint()
                     bar.update(m.step)
+                    if self.comm.size > 1:  # every rank stops at the same step
+                        flag["signal"] = mpi_max(self.comm, int(flag.get("signal", 0)))
                     if flag.get("signal") and not last:
                         self.checkpoint()
                         self.finish("interrupted")
@@ -335,13 +368,16 @@ def run(case=None, out=None, overrides=None, *, steps: int | None = None, restar
                 f"ask for more steps, e.g. --steps {model.step + cfg.run.steps}"
             )
         cfg.run.dt = model.dt
-        atomic_write_text(out / "case.toml", dump_case(cfg))
+        comm = get_comm()
+        if comm.rank == 0:
+            atomic_write_text(out / "case.toml", dump_case(cfg))
         r = Run(cfg, out, model, meta.get("history"))
         # drop outputs beyond the checkpoint: they will be written again
         r.entries = [e for e in r.entries if e[0] <= model.step]
         r.diag_rows = [d for d in r.diag_rows if d["step"] <= model.step]
-        with _logging(out, console_log):
-            log.info("restart from %s at step %d", ckpt.name, model.step)
+        with _logging(out, console_log, comm.rank == 0):
+            log.info("restart from %s at step %d (%d ranks; checkpoint written by %s)", ckpt.name, model.step,
+                     comm.size, meta.get("ranks", 1))
             return r.loop(progress, fresh=False)
 
     if case is None:
@@ -350,10 +386,13 @@ def run(case=None, out=None, overrides=None, *, steps: int | None = None, restar
     model = get_model_class(cfg.model)(cfg)  # validates stability and memory: nothing written yet
     cfg.run.dt = model.dt
     out = Path(out) if out is not None else Path("outputs") / (cfg.name or cfg.model)
-    _prepare_out(out, force)
-    atomic_write_text(out / "case.toml", dump_case(cfg))
+    comm = get_comm()
+    _prepare_out(out, force, comm)
+    if comm.rank == 0:
+        atomic_write_text(out / "case.toml", dump_case(cfg))
+    comm.Barrier()
     r = Run(cfg, out, model)
-    with _logging(out, console_log):
+    with _logging(out, console_log, comm.rank == 0):
         log.info("mesosteel %s: case %s -> %s", __version__, cfg.name or case, out)
         return r.loop(progress, fresh=True)
 

@@ -76,7 +76,7 @@ def test_corrupt_checkpoint_is_reported(tmp_path, small_ch):
     mesosteel.run(small_ch, out=out, steps=40, progress=False)
     ck = sorted((out / "checkpoints").glob("*.h5"))[-1]
     with h5py.File(ck, "r+") as f:
-        f["state/c"][3, 3, 0] += 1.0  # silent bit rot
+        f["state/c"][3, 3] += 1.0  # silent bit rot
     with pytest.raises(CheckpointError, match="fails its checksum"):
         mesosteel.run(restart=out, steps=60, progress=False)
     ck.write_bytes(b"not an hdf5 file")

@@ -40,7 +40,7 @@ def test_heat_kernel_decay_rate(ndim):
     u = g.from_interior(np.broadcast_to(u0.reshape((n,) + (1,) * (ndim - 1)), shape))
     out = g.zeros()
     kappa, dt = 1.0, 1e-5
-    allen_cahn_step(u, out, 1.0, kappa, 1e-300, 0.0, 1.0, 1.0 / g.spacing**2, dt, np.zeros((1, 1, 1)), False)
+    allen_cahn_step(u, out, 1.0, kappa, 1e-300, 0.0, 1.0, 1.0 / g.spacing**2, dt, np.zeros((1, 1, 1)), False, 1, n + 1)
     ratio = g.interior(out)[..., ] / g.interior(u)
     discrete = 1 - dt * kappa * 4 / g.spacing**2 * np.sin(k * g.spacing / 2) ** 2
     assert np.allclose(ratio, discrete, rtol=0, atol=1e-13)

@@ -19,7 +19,7 @@ from ..model import choose_dt
 from .base import GridModel, kernel_threads
 from .grid import Grid, GridConfig
 from .initial import InitialConfig, initial_field
-from .kernels import allen_cahn_step, free_energy, interior_sum
+from .kernels import allen_cahn_step, free_energy_planes, plane_sums
 from .verification import BM7, bm7_exact, bm7_source
 
 
@@ -88,12 +88,12 @@ class AllenCahn(GridModel):
         inv_dx2 = 1.0 / g.spacing**2
         has_src = p.source != "none"
         for _ in range(nsteps):
-            phi = self.fields["phi"]
-            g.fill(phi)
+            phi, buf = self.fields["phi"], self._buf
             if has_src:
                 self._src[...] = bm7_source(self._xy[0], self._xy[1], self.time, p.kappa, p.bm7_C2)
-            allen_cahn_step(phi, self._buf, p.mobility, p.kappa, w.height, w.a, w.b, inv_dx2, self.dt, self._src, has_src)
-            self.fields["phi"], self._buf = self._buf, phi
+            self.overlapped(phi, lambda i0, i1: allen_cahn_step(
+                phi, buf, p.mobility, p.kappa, w.height, w.a, w.b, inv_dx2, self.dt, self._src, has_src, i0, i1))
+            self.fields["phi"], self._buf = buf, phi
             self.step += 1
             self.time = self.step * self.dt
         g.fill(self.fields["phi"])
@@ -103,23 +103,24 @@ class AllenCahn(GridModel):
         g, p, w = self.grid, self.p, self.p.well
         phi = self.fields["phi"]
         g.fill(phi)
-        return free_energy(phi, p.kappa, w.height, w.a, w.b, 1.0 / g.spacing**2, g.ndim) * g.cell_volume
+        return self.global_sum(free_energy_planes(phi, p.kappa, w.height, w.a, w.b, 1.0 / g.spacing**2, g.ndim)) * g.cell_volume
 
     def exact_error_l2(self) -> float:
         """L2 = sqrt(Σ (η − η_sol)² ΔxΔy) against the BM7 solution at the current time."""
         g = self.grid
         X, Y = np.meshgrid(*g.centres(), indexing="ij")
         err = g.interior(self.fields["phi"]) - bm7_exact(X, Y, self.time, self.p.kappa, self.p.bm7_C2)
-        return float(np.sqrt(np.sum(err**2) * g.cell_volume))
+        return float(np.sqrt(self.global_sum((err**2).reshape(err.shape[0], -1).sum(axis=1)) * g.cell_volume))
 
     def diagnostics(self) -> dict[str, float]:
         d = {"free_energy": self.free_energy(),
-             "phi_mean": interior_sum(self.fields["phi"]) / self.grid.n_cells}
+             "phi_mean": self.global_sum(plane_sums(self.fields["phi"])) / self.grid.n_cells_global}
         if self.p.source == "pfhub_bm7":
             d["l2_error"] = self.exact_error_l2()
         return d
 
     def summary(self) -> dict:
-        s = {"grid_shape": list(self.grid.shape[: self.grid.ndim]), "dt_limit": self.dt_limit}
+        s = {"grid_shape": list(self.grid.global_shape[: self.grid.ndim]), "dt_limit": self.dt_limit,
+             "ranks": self.comm.size}
         s.update(self.diagnostics())
         return s

@@ -32,8 +32,11 @@ class GridModel(Model):
     """A model whose state is a dict ``self.fields`` of padded arrays on ``self.grid``.
 
     Subclasses fill ``self.fields`` (name → padded array) and implement :meth:`advance`;
-    this class gives frames, checkpoints and the NaN/Inf check. ``output_fields`` names
-    the fields written at each output (default: all).
+    this class gives frames, checkpoints, the NaN/Inf check and the distributed plumbing:
+    :meth:`overlapped` runs a stencil update with the halo exchange in flight, and
+    :meth:`global_sum` adds per-plane partial sums in global order. Frames and
+    checkpoints hold global arrays (gathered on rank 0), so a run restarts on any number of
+    ranks. ``output_fields`` names the fields written at each output (default: all).
     """
 
     grid: Grid
@@ -44,35 +47,79 @@ class GridModel(Model):
 
     @property
     def n_updates(self) -> int:
-        return self.grid.n_cells
+        return self.grid.n_cells_global
 
-    def frame(self) -> GridFrame:
+    @property
+    def comm(self):
+        return self.grid.comm
+
+    # --- distributed helpers ----------------------------------------------------------
+    def overlapped(self, a: np.ndarray, update) -> None:
+        """Fill the ghosts of ``a`` and call ``update(i_lo, i_hi)`` on every x-plane; when
+        distributed, the planes that need no halo are updated while it is in flight."""
+        g = self.grid
+        reqs = g.fill_begin(a)
+        nx = g.shape[0]
+        if not g.distributed:
+            update(1, nx + 1)
+            return
+        update(2, nx)
+        g.fill_end(reqs)
+        update(1, 2)
+        update(nx, nx + 1)
+
+    def global_sum(self, planes: np.ndarray) -> float:
+        """Σ of per-x-plane partial sums over all ranks, in global plane order."""
+        from ..parallel.comm import ordered_sum
+
+        return ordered_sum(self.comm, planes)
+
+    # --- driver contract ----------------------------------------------------------------
+    def frame(self) -> GridFrame | None:
+        """The output fields, gathered on rank 0 (None on the other ranks)."""
         names = self.output_fields or tuple(self.fields)
         g = self.grid
-        return GridFrame(
-            fields={n: np.array(g.interior(self.fields[n])) for n in names},
-            spacing=(g.spacing,) * g.ndim,
-            length_unit=self.length_unit,
-            units=dict(self.field_units),
-        )
+        fields = {n: g.gather(np.array(g.interior(self.fields[n]))) for n in names}
+        if self.comm.rank != 0:
+            return None
+        return GridFrame(fields=fields, spacing=(g.spacing,) * g.ndim, length_unit=self.length_unit,
+                         units=dict(self.field_units))
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        return dict(self.fields)
+        """Global interior arrays on rank 0 (ghosts are refilled on load)."""
+        g = self.grid
+        out = {n: g.gather(np.array(g.interior(a))) for n, a in self.fields.items()}
+        return out if self.comm.rank == 0 else {}
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        for name in self.fields:
-            a = arrays[name]
-            if a.shape != self.fields[name].shape:
-                raise ValueError(f"checkpoint field {name} has shape {a.shape}, expected {self.fields[name].shape}")
-            self.fields[name][...] = a
+        """Restore from global interior arrays (every rank holds them), on any number of ranks."""
+        g = self.grid
+        for name, a in self.fields.items():
+            glob = np.asarray(arrays[name])
+            want = tuple(g.global_shape[: g.ndim])
+            if glob.shape != want:
+                raise ValueError(f"checkpoint field {name} has shape {glob.shape}, expected {want}")
+            v = g.interior(a)
+            v[...] = g.scatter(glob)
+            g.fill(a)
 
     def check(self) -> None:
-        """NaN/Inf anywhere in the interior: report the field, the cell (0-based) and step."""
+        """NaN/Inf anywhere: report the field, the global cell (0-based) and the step, on
+        every rank (the first bad cell of the lowest rank that has one)."""
+        bad_info = None
         for name, a in self.fields.items():
             v = self.grid.interior(a)
             if v.dtype.kind != "f":
                 continue
             bad = ~np.isfinite(v)
             if bad.any():
-                idx = np.unravel_index(int(np.argmax(bad)), v.shape)
-                raise ModelRangeError(name, idx, self.step, value=float(v[idx]))
+                idx = list(np.unravel_index(int(np.argmax(bad)), v.shape))
+                value = float(v[tuple(idx)])
+                idx[0] += self.grid.i0
+                bad_info = (name, tuple(int(i) for i in idx), value)
+                break
+        if self.comm.size > 1:
+            bad_info = next((b for b in self.comm.allgather(bad_info) if b is not None), None)
+        if bad_info is not None:
+            name, idx, value = bad_info
+            raise ModelRangeError(name, idx, self.step, value=value)

@@ -19,7 +19,7 @@ from .allen_cahn import DoubleWellConfig
 from .base import GridModel, kernel_threads
 from .grid import Grid, GridConfig, require_bc
 from .initial import InitialConfig, initial_field
-from .kernels import cahn_hilliard_mu, cahn_hilliard_update, free_energy, interior_sum
+from .kernels import cahn_hilliard_mu, cahn_hilliard_update, free_energy_planes, plane_sums
 
 
 class CahnHilliardParams(StrictModel):
@@ -58,7 +58,7 @@ class CahnHilliard(GridModel):
         self.dt_limit = 2.0 / (p.mobility * k2 * (p.kappa * k2 + fpp_max))
         self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety, what="cahn_hilliard (M, kappa, grid.spacing)")
         self.fields = {"c": g.from_interior(initial_field(g, case.initial, self.rng)), "mu": g.zeros()}
-        self.mass0 = interior_sum(self.fields["c"])
+        self.mass0 = self.global_sum(plane_sums(self.fields["c"]))
 
     def advance(self, nsteps: int) -> None:
         g, p, w = self.grid, self.p, self.p.well
@@ -66,10 +66,8 @@ class CahnHilliard(GridModel):
         c, mu = self.fields["c"], self.fields["mu"]
         with kernel_threads(g.n_cells):
             for _ in range(nsteps):
-                g.fill(c)
-                cahn_hilliard_mu(c, mu, p.kappa, w.height, w.a, w.b, inv_dx2)
-                g.fill(mu)
-                cahn_hilliard_update(c, mu, p.mobility, inv_dx2, self.dt)
+                self.overlapped(c, lambda i0, i1: cahn_hilliard_mu(c, mu, p.kappa, w.height, w.a, w.b, inv_dx2, i0, i1))
+                self.overlapped(mu, lambda i0, i1: cahn_hilliard_update(c, mu, p.mobility, inv_dx2, self.dt, i0, i1))
                 self.step += 1
                 self.time = self.step * self.dt
         g.fill(c)
@@ -78,14 +76,15 @@ class CahnHilliard(GridModel):
         g, p, w = self.grid, self.p, self.p.well
         c = self.fields["c"]
         g.fill(c)
-        return free_energy(c, p.kappa, w.height, w.a, w.b, 1.0 / g.spacing**2, g.ndim) * g.cell_volume
+        return self.global_sum(free_energy_planes(c, p.kappa, w.height, w.a, w.b, 1.0 / g.spacing**2, g.ndim)) * g.cell_volume
 
     def diagnostics(self) -> dict[str, float]:
-        total = interior_sum(self.fields["c"])
-        return {"free_energy": self.free_energy(), "c_mean": total / self.grid.n_cells,
+        total = self.global_sum(plane_sums(self.fields["c"]))
+        return {"free_energy": self.free_energy(), "c_mean": total / self.grid.n_cells_global,
                 "mass_rel_change": (total - self.mass0) / self.mass0}
 
     def summary(self) -> dict:
-        s = {"grid_shape": list(self.grid.shape[: self.grid.ndim]), "dt_limit": self.dt_limit}
+        s = {"grid_shape": list(self.grid.global_shape[: self.grid.ndim]), "dt_limit": self.dt_limit,
+             "ranks": self.comm.size}
         s.update(self.diagnostics())
         return s

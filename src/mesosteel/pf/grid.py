@@ -68,46 +68,22 @@ class GridConfig(StrictModel):
 
 
 @nb.njit(cache=True)
-def fill_ghosts(a, codes, lo, hi):
+def fill_ghosts(a, codes, lo, hi, do_xlo, do_xhi):
     """Fill the ghost layers of padded array ``a`` (nx+2, ny+2, nz+2) in place.
 
     ``codes[axis]``: 0 periodic, 1 noflux, 2 fixed; ``lo``/``hi``: face values for fixed.
-    Axes are filled in order x, y, z over the already-filled range, so edges and corners
-    are consistent for 27-point stencils.
+    Order: z faces (interior i, j), then y faces (interior i, every k), then x faces over
+    whole planes, so edges and corners are consistent for 27-point stencils. The x faces
+    are filled only where ``do_xlo``/``do_xhi``: in a distributed run the other x ghost
+    planes come from the neighbouring ranks (whole planes, y and z ghosts included), which
+    gives the same values as a serial fill.
     """
     nx = a.shape[0] - 2
     ny = a.shape[1] - 2
     nz = a.shape[2] - 2
-    # x faces (interior j, k)
-    for j in range(1, ny + 1):
-        for k in range(1, nz + 1):
-            c = codes[0]
-            if c == 0:
-                a[0, j, k] = a[nx, j, k]
-                a[nx + 1, j, k] = a[1, j, k]
-            elif c == 1:
-                a[0, j, k] = a[1, j, k]
-                a[nx + 1, j, k] = a[nx, j, k]
-            else:
-                a[0, j, k] = 2.0 * lo[0] - a[1, j, k]
-                a[nx + 1, j, k] = 2.0 * hi[0] - a[nx, j, k]
-    # y faces (all i, interior k)
-    for i in range(0, nx + 2):
-        for k in range(1, nz + 1):
-            c = codes[1]
-            if c == 0:
-                a[i, 0, k] = a[i, ny, k]
-                a[i, ny + 1, k] = a[i, 1, k]
-            elif c == 1:
-                a[i, 0, k] = a[i, 1, k]
-                a[i, ny + 1, k] = a[i, ny, k]
-            else:
-                a[i, 0, k] = 2.0 * lo[1] - a[i, 1, k]
-                a[i, ny + 1, k] = 2.0 * hi[1] - a[i, ny, k]
-    # z faces (all i, j)
-    for i in range(0, nx + 2):
-        for j in range(0, ny + 2):
-            c = codes[2]
+    c = codes[2]
+    for i in range(1, nx + 1):
+        for j in range(1, ny + 1):
             if c == 0:
                 a[i, j, 0] = a[i, j, nz]
                 a[i, j, nz + 1] = a[i, j, 1]
@@ -117,6 +93,35 @@ def fill_ghosts(a, codes, lo, hi):
             else:
                 a[i, j, 0] = 2.0 * lo[2] - a[i, j, 1]
                 a[i, j, nz + 1] = 2.0 * hi[2] - a[i, j, nz]
+    c = codes[1]
+    for i in range(1, nx + 1):
+        for k in range(0, nz + 2):
+            if c == 0:
+                a[i, 0, k] = a[i, ny, k]
+                a[i, ny + 1, k] = a[i, 1, k]
+            elif c == 1:
+                a[i, 0, k] = a[i, 1, k]
+                a[i, ny + 1, k] = a[i, ny, k]
+            else:
+                a[i, 0, k] = 2.0 * lo[1] - a[i, 1, k]
+                a[i, ny + 1, k] = 2.0 * hi[1] - a[i, ny, k]
+    c = codes[0]
+    for j in range(0, ny + 2):
+        for k in range(0, nz + 2):
+            if do_xlo:
+                if c == 0:
+                    a[0, j, k] = a[nx, j, k]
+                elif c == 1:
+                    a[0, j, k] = a[1, j, k]
+                else:
+                    a[0, j, k] = 2.0 * lo[0] - a[1, j, k]
+            if do_xhi:
+                if c == 0:
+                    a[nx + 1, j, k] = a[1, j, k]
+                elif c == 1:
+                    a[nx + 1, j, k] = a[nx, j, k]
+                else:
+                    a[nx + 1, j, k] = 2.0 * hi[0] - a[nx, j, k]
 
 
 class Grid:
@@ -130,10 +135,13 @@ class Grid:
     fixed_values : {"x": (low, high), ...} face values where bc == "fixed"
     """
 
-    def __init__(self, shape, spacing=1.0, boundary=None, fixed_values=None):
+    def __init__(self, shape, spacing=1.0, boundary=None, fixed_values=None, comm=None):
+        from ..parallel.comm import SerialComm
+        from ..parallel.slab import Slab
+
         shape = tuple(int(n) for n in shape)
         self.ndim = len(shape)
-        self.shape = shape if self.ndim == 3 else shape + (1,)
+        self.global_shape = shape if self.ndim == 3 else shape + (1,)
         self.spacing = float(spacing)
         boundary = boundary or {}
         if isinstance(boundary, str):
@@ -145,15 +153,38 @@ class Grid:
         fixed_values = fixed_values or {}
         self.lo = np.array([float(fixed_values.get(ax, (0.0, 0.0))[0]) for ax in AXES])
         self.hi = np.array([float(fixed_values.get(ax, (0.0, 0.0))[1]) for ax in AXES])
+        # this rank's slab along x (the whole axis when serial)
+        self.comm = comm if comm is not None else SerialComm()
+        self.slab = Slab(self.comm, self.global_shape[0], self.boundary["x"] == "periodic") if self.comm.size > 1 else None
+        nx = self.slab.nx if self.slab else self.global_shape[0]
+        self.i0 = self.slab.i0 if self.slab else 0
+        self.shape = (nx,) + self.global_shape[1:]
+        self._do_xlo = self.slab is None or self.slab.lo is None
+        self._do_xhi = self.slab is None or self.slab.hi is None
 
     @classmethod
-    def from_config(cls, cfg: GridConfig) -> "Grid":
-        return cls(cfg.shape, cfg.spacing, cfg.boundary_per_axis(), {k: tuple(v) for k, v in cfg.fixed_values.items()})
+    def from_config(cls, cfg: GridConfig, comm=None) -> "Grid":
+        """The grid of a ``[grid]`` section; distributed over ``comm`` (default: the run's)."""
+        if comm is None:
+            from ..parallel.comm import get_comm
+
+            comm = get_comm()
+        return cls(cfg.shape, cfg.spacing, cfg.boundary_per_axis(), {k: tuple(v) for k, v in cfg.fixed_values.items()},
+                   comm=comm)
+
+    @property
+    def distributed(self) -> bool:
+        return self.slab is not None
 
     # --- sizes ---------------------------------------------------------------------
     @property
     def n_cells(self) -> int:
+        """Cells of this rank (all cells when serial)."""
         return int(np.prod(self.shape))
+
+    @property
+    def n_cells_global(self) -> int:
+        return int(np.prod(self.global_shape))
 
     @property
     def padded_shape(self) -> tuple[int, int, int]:
@@ -164,9 +195,10 @@ class Grid:
         return self.spacing ** self.ndim
 
     def check_memory(self, n_fields: int, key: str = "grid.shape") -> None:
-        """CaseError if ``n_fields`` padded float64 fields do not fit in memory."""
-        nbytes = n_fields * 8 * int(np.prod(self.padded_shape))
-        check_memory(nbytes, key, "reduce grid.shape or use more ranks (mpiexec)")
+        """CaseError if ``n_fields`` padded float64 fields of every rank on this machine do
+        not fit in its memory (ranks are assumed to share one node: a safe bound)."""
+        nbytes = n_fields * 8 * int(np.prod(self.padded_shape)) * self.comm.size
+        check_memory(nbytes, key, "reduce grid.shape or spread the ranks over more nodes")
 
     # --- arrays --------------------------------------------------------------------
     def zeros(self, dtype=np.float64) -> np.ndarray:
@@ -188,14 +220,36 @@ class Grid:
             self.fill(a)
         return a
 
-    def fill(self, a: np.ndarray, codes=None, lo=None, hi=None) -> None:
-        """Fill ghosts of ``a`` with the grid's boundary conditions (or those given)."""
+    def fill_begin(self, a: np.ndarray, codes=None, lo=None, hi=None) -> list:
+        """Fill the local ghosts of ``a`` and post the halo exchange; finish with
+        :meth:`fill_end`. Between the two, a kernel may update planes 2..nx-1."""
         fill_ghosts(a, self.codes if codes is None else codes, self.lo if lo is None else lo,
-                    self.hi if hi is None else hi)
+                    self.hi if hi is None else hi, self._do_xlo, self._do_xhi)
+        return self.slab.exchange_begin(a) if self.slab else []
+
+    def fill_end(self, reqs: list) -> None:
+        if self.slab:
+            self.slab.exchange_end(reqs)
+
+    def fill(self, a: np.ndarray, codes=None, lo=None, hi=None) -> None:
+        """Fill ghosts of ``a`` with the grid's boundary conditions (or those given),
+        halos from the neighbouring ranks included."""
+        self.fill_end(self.fill_begin(a, codes, lo, hi))
 
     def centres(self) -> list[np.ndarray]:
-        """Cell-centre coordinates along each of the ``ndim`` axes."""
-        return [(np.arange(n) + 0.5) * self.spacing for n in self.shape[: self.ndim]]
+        """Cell-centre coordinates of this rank's cells along each of the ``ndim`` axes."""
+        out = [(np.arange(n) + 0.5) * self.spacing for n in self.shape[: self.ndim]]
+        out[0] = out[0] + self.i0 * self.spacing
+        return out
+
+    def gather(self, local: np.ndarray):
+        """The global interior array on rank 0 (None on other ranks); ``local`` itself
+        when serial."""
+        return self.slab.gather(local) if self.slab else local
+
+    def scatter(self, global_interior: np.ndarray) -> np.ndarray:
+        """This rank's part of a global interior array."""
+        return self.slab.scatter(global_interior) if self.slab else global_interior
 
     def stable_dt_diffusion(self, diffusivity: float) -> float:
         """Explicit-Euler limit dx²/(2 d D) of ∂u/∂t = D ∇²u on this grid."""

@@ -39,6 +39,19 @@ def bm1_initial(x, y, c0=0.5, eps=0.01):
                        + np.cos(0.025 * x - 0.15 * y) * np.cos(0.07 * x - 0.02 * y))
 
 
+def global_random(grid: Grid, rng: np.random.Generator) -> np.ndarray:
+    """Uniform [0, 1) numbers for this rank's cells, drawn plane by plane over the global
+    grid: the same numbers in every cell, and the same generator state afterwards, on any
+    number of ranks (``rng.random((nx, ny, nz))`` draws the same sequence in C order)."""
+    ny, nz = grid.global_shape[1], grid.global_shape[2]
+    out = np.empty(grid.shape)
+    for i in range(grid.global_shape[0]):
+        plane = rng.random((ny, nz))
+        if grid.i0 <= i < grid.i0 + grid.shape[0]:
+            out[i - grid.i0] = plane
+    return out[:, :, 0] if grid.ndim == 2 else out
+
+
 def initial_field(grid: Grid, cfg: InitialConfig, rng: np.random.Generator, kappa: float = 0.0) -> np.ndarray:
     """The initial values on the grid's interior, shape (nx, ny) or (nx, ny, nz)."""
     coords = np.meshgrid(*grid.centres(), indexing="ij")
@@ -46,7 +59,7 @@ def initial_field(grid: Grid, cfg: InitialConfig, rng: np.random.Generator, kapp
     if cfg.type == "constant":
         return np.full(shape, cfg.value)
     if cfg.type == "noise":
-        return cfg.value + cfg.amplitude * (2.0 * rng.random(shape) - 1.0)
+        return cfg.value + cfg.amplitude * (2.0 * global_random(grid, rng) - 1.0)
     if cfg.type == "sphere":
         lengths = [n * grid.spacing for n in grid.shape[: grid.ndim]]
         centre = cfg.centre or [0.5 * L for L in lengths]

@@ -27,16 +27,18 @@ def _lap_row(xm, xp, ym, yp, c, k, inv_dx2):
 
 
 @nb.njit(parallel=True, cache=True)
-def allen_cahn_step(phi, out, L, kappa, W, a, b, inv_dx2, dt, src, has_src):
+def allen_cahn_step(phi, out, L, kappa, W, a, b, inv_dx2, dt, src, has_src, i_lo, i_hi):
     """One explicit Euler step of ∂φ/∂t = −L [f'(φ) − κ∇²φ] + S (7-point Laplacian).
 
-    ``src`` has the interior shape (nx, ny, nz) and is used when ``has_src``. The inner
-    loop runs over contiguous 1D rows (views), which lets LLVM vectorise it.
+    ``src`` has the interior shape (nx, ny, nz) and is used when ``has_src``. Updates the
+    x-planes ``i_lo <= i < i_hi`` (padded indices; all of them: 1, nx+1), so a distributed
+    run can update the inner planes while halos are in flight. The inner loop runs over
+    contiguous 1D rows (views), which lets LLVM vectorise it.
     """
     nx = phi.shape[0] - 2
     ny = phi.shape[1] - 2
     nz = phi.shape[2] - 2
-    for i in prange(1, nx + 1):
+    for i in prange(i_lo, i_hi):
         for j in range(1, ny + 1):
             c = phi[i, j]
             xm = phi[i - 1, j]
@@ -58,12 +60,12 @@ def allen_cahn_step(phi, out, L, kappa, W, a, b, inv_dx2, dt, src, has_src):
 
 
 @nb.njit(parallel=True, cache=True)
-def cahn_hilliard_mu(c, mu, kappa, W, a, b, inv_dx2):
-    """μ = f'(c) − κ∇²c on the interior."""
+def cahn_hilliard_mu(c, mu, kappa, W, a, b, inv_dx2, i_lo, i_hi):
+    """μ = f'(c) − κ∇²c on x-planes i_lo <= i < i_hi."""
     nx = c.shape[0] - 2
     ny = c.shape[1] - 2
     nz = c.shape[2] - 2
-    for i in prange(1, nx + 1):
+    for i in prange(i_lo, i_hi):
         for j in range(1, ny + 1):
             cc = c[i, j]
             xm = c[i - 1, j]
@@ -76,13 +78,13 @@ def cahn_hilliard_mu(c, mu, kappa, W, a, b, inv_dx2):
 
 
 @nb.njit(parallel=True, cache=True)
-def cahn_hilliard_update(c, mu, M, inv_dx2, dt):
-    """c ← c + dt M ∇²μ on the interior (flux form: conserves Σc with periodic/no-flux ghosts)."""
+def cahn_hilliard_update(c, mu, M, inv_dx2, dt, i_lo, i_hi):
+    """c ← c + dt M ∇²μ on x-planes i_lo <= i < i_hi (flux form: conserves Σc with periodic/no-flux ghosts)."""
     nx = c.shape[0] - 2
     ny = c.shape[1] - 2
     nz = c.shape[2] - 2
     f = dt * M
-    for i in prange(1, nx + 1):
+    for i in prange(i_lo, i_hi):
         for j in range(1, ny + 1):
             m = mu[i, j]
             xm = mu[i - 1, j]
@@ -95,16 +97,18 @@ def cahn_hilliard_update(c, mu, M, inv_dx2, dt):
 
 
 @nb.njit(parallel=True, cache=True)
-def free_energy(u, kappa, W, a, b, inv_dx2, ndim):
-    """Σ_cells [f(u) + κ/2 Σ_axes ((u_{+1} − u)/dx)²] (multiply by the cell volume).
+def free_energy_planes(u, kappa, W, a, b, inv_dx2, ndim):
+    """Per x-plane Σ [f(u) + κ/2 Σ_axes ((u_{+1} − u)/dx)²] (multiply by the cell volume).
 
     Forward face differences: each face once, the discrete energy whose variational
-    derivative is the 7-point Laplacian, so explicit gradient flow lowers it.
+    derivative is the 7-point Laplacian, so explicit gradient flow lowers it. Returning
+    plane sums lets a distributed run add them in global order (same bits on any number
+    of ranks).
     """
     nx = u.shape[0] - 2
     ny = u.shape[1] - 2
     nz = u.shape[2] - 2
-    total = 0.0
+    rows = np.zeros(nx)
     for i in prange(1, nx + 1):
         s = 0.0
         for j in range(1, ny + 1):
@@ -114,13 +118,13 @@ def free_energy(u, kappa, W, a, b, inv_dx2, ndim):
                 if ndim == 3:
                     g += (u[i, j, k + 1] - p) ** 2
                 s += _dwell(p, W, a, b) + 0.5 * kappa * g * inv_dx2
-        total += s
-    return total
+        rows[i - 1] = s
+    return rows
 
 
 @nb.njit(parallel=True, cache=True)
-def interior_sum(u):
-    """Σ of the interior cells (row sums combined in order: deterministic)."""
+def plane_sums(u):
+    """Σ of the interior cells of each x-plane."""
     nx = u.shape[0] - 2
     rows = np.zeros(nx)
     for i in prange(1, nx + 1):
@@ -129,4 +133,4 @@ def interior_sum(u):
             for k in range(1, u.shape[2] - 1):
                 s += u[i, j, k]
         rows[i - 1] = s
-    return rows.sum()
+    return rows
