@@ -30,7 +30,7 @@ import numpy as np
 
 from . import __version__
 from .config import CaseBase, apply_overrides, dump_case, load_case, read_toml
-from .errors import CheckpointError, Interrupted, MesosteelError, ModelRangeError, OutputError
+from .errors import CaseError, CheckpointError, Interrupted, MesosteelError, ModelRangeError, OutputError
 from .io.atomic import atomic_write_text
 from .io.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
 from .io.frames import frame_kind, write_frame, write_xdmf
@@ -322,6 +322,15 @@ class Run:
         return s
 
 
+def _build_model(cfg):
+    """The model of a validated case; a CaseError if it cannot run on this many ranks."""
+    cls = get_model_class(cfg.model)
+    comm = get_comm()
+    if comm.size > 1 and not cls.distributed:
+        raise CaseError(f"model = {cfg.model!r} does not run distributed yet; run it on one rank (without mpiexec/--ranks)")
+    return cls(cfg)
+
+
 def _restore(model: Model, arrays: dict, meta: dict) -> None:
     model.load_state_arrays(arrays)
     model.step = int(meta["step"])
@@ -360,7 +369,7 @@ def run(case=None, out=None, overrides=None, *, steps: int | None = None, restar
         arrays, meta = read_checkpoint(ckpt)
         if meta.get("model") != cfg.model:
             raise CheckpointError(f"{ckpt}: checkpoint of model {meta.get('model')!r}, case is {cfg.model!r}")
-        model = get_model_class(cfg.model)(cfg)
+        model = _build_model(cfg)
         _restore(model, arrays, meta)
         if cfg.run.steps <= model.step:
             raise CheckpointError(
@@ -383,7 +392,7 @@ def run(case=None, out=None, overrides=None, *, steps: int | None = None, restar
     if case is None:
         case = "default"
     cfg = load_case(case, overrides)
-    model = get_model_class(cfg.model)(cfg)  # validates stability and memory: nothing written yet
+    model = _build_model(cfg)  # validates stability and memory: nothing written yet
     cfg.run.dt = model.dt
     out = Path(out) if out is not None else Path("outputs") / (cfg.name or cfg.model)
     comm = get_comm()

@@ -64,6 +64,8 @@ class Model(ABC):
     """
 
     Config: ClassVar[type[CaseBase]]
+    #: whether the model runs distributed over MPI ranks (see mesosteel.parallel)
+    distributed: ClassVar[bool] = False
 
     def __init__(self, case: CaseBase):
         self.case = case

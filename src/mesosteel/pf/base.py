@@ -39,6 +39,7 @@ class GridModel(Model):
     ranks. ``output_fields`` names the fields written at each output (default: all).
     """
 
+    distributed = True
     grid: Grid
     fields: dict[str, np.ndarray]
     output_fields: tuple[str, ...] | None = None
