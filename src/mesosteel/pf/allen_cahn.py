@@ -13,30 +13,20 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..config import CaseBase, StrictModel
+from ..config import CaseBase
 from ..errors import CaseError
 from ..model import choose_dt
 from .base import GridModel, kernel_threads
+from .double_well import GradientFlowParams
 from .grid import Grid, GridConfig
 from .initial import InitialConfig, initial_field
 from .kernels import allen_cahn_step, free_energy_planes, plane_sums
 from .verification import BM7, bm7_exact, bm7_source
 
 
-class DoubleWellConfig(StrictModel):
-    """f(u) = height (u − a)² (b − u)²."""
+class AllenCahnParams(GradientFlowParams):
+    """``[allen_cahn]`` section: L, κ, the double well and an optional built-in source."""
 
-    height: float = Field(1.0, gt=0, description="W, energy density scale [model units]")
-    a: float = Field(0.0, description="first minimum")
-    b: float = Field(1.0, description="second minimum")
-
-
-class AllenCahnParams(StrictModel):
-    """``[model]`` of allen_cahn."""
-
-    mobility: float = Field(1.0, gt=0, description="L [1/(model time x energy density)]")
-    kappa: float = Field(1.0, gt=0, description="gradient energy coefficient κ [energy density x length²]")
-    well: DoubleWellConfig = Field(default_factory=DoubleWellConfig)
     source: Literal["none", "pfhub_bm7"] = Field("none", description="built-in source term S")
     bm7_C2: float = Field(BM7["C2"], description="C₂ of the BM7 manufactured solution (0.0625π for BM7a)")
 
@@ -63,8 +53,7 @@ class AllenCahn(GridModel):
         self.p = p
         w = p.well
         # linear stability of forward Euler: dt · L (κ k²_max + max f'') ≤ 2, k²_max = 4 d/dx²
-        fpp_max = 2.0 * w.height * (w.b - w.a) ** 2
-        lam = p.mobility * (p.kappa * 4.0 * g.ndim / g.spacing**2 + fpp_max)
+        lam = p.mobility * (p.kappa * 4.0 * g.ndim / g.spacing**2 + w.curvature_max)
         self.dt_limit = 2.0 / lam
         self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety, what="allen_cahn (L, kappa, grid.spacing)")
         if p.source == "pfhub_bm7" and (g.ndim != 2 or g.boundary["y"] != "fixed" or g.boundary["x"] != "periodic"):

@@ -13,21 +13,17 @@ from typing import Literal
 
 from pydantic import Field
 
-from ..config import CaseBase, StrictModel
+from ..config import CaseBase
 from ..model import choose_dt
-from .allen_cahn import DoubleWellConfig
 from .base import GridModel, kernel_threads
+from .double_well import GradientFlowParams
 from .grid import Grid, GridConfig, require_bc
 from .initial import InitialConfig, initial_field
 from .kernels import cahn_hilliard_mu, cahn_hilliard_update, free_energy_planes, plane_sums
 
 
-class CahnHilliardParams(StrictModel):
-    """``[cahn_hilliard]`` section."""
-
-    mobility: float = Field(1.0, gt=0, description="M [length² / (model time x energy density)]")
-    kappa: float = Field(1.0, gt=0, description="gradient energy coefficient κ [energy density x length²]")
-    well: DoubleWellConfig = Field(default_factory=DoubleWellConfig)
+class CahnHilliardParams(GradientFlowParams):
+    """``[cahn_hilliard]`` section: M, κ and the double well."""
 
 
 class CahnHilliardCase(CaseBase):
@@ -54,8 +50,7 @@ class CahnHilliard(GridModel):
         w = p.well
         # forward-Euler linear stability: dt · M k² (κ k² + max f'') ≤ 2 with k² = 4d/dx²
         k2 = 4.0 * g.ndim / g.spacing**2
-        fpp_max = 2.0 * w.height * (w.b - w.a) ** 2
-        self.dt_limit = 2.0 / (p.mobility * k2 * (p.kappa * k2 + fpp_max))
+        self.dt_limit = 2.0 / (p.mobility * k2 * (p.kappa * k2 + w.curvature_max))
         self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety, what="cahn_hilliard (M, kappa, grid.spacing)")
         self.fields = {"c": g.from_interior(initial_field(g, case.initial, self.rng)), "mu": g.zeros()}
         self.mass0 = self.global_sum(plane_sums(self.fields["c"]))
