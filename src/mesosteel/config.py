@@ -56,6 +56,9 @@ class RunConfig(StrictModel):
         "final", description="PNG previews: at the final output only, at every output, or none"
     )
     seed: int = Field(0, ge=0, description="seed of the run's random number generator")
+    backend: Literal["cpu", "cuda"] = Field(
+        "cpu", description="where the hot loops run: cpu (Numba) or cuda (NVIDIA GPU via numba-cuda, see docs/gpu.md)"
+    )
 
 
 class CaseBase(StrictModel):

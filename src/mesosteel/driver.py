@@ -323,11 +323,20 @@ class Run:
 
 
 def _build_model(cfg):
-    """The model of a validated case; a CaseError if it cannot run on this many ranks."""
+    """The model of a validated case on its backend (``run.backend``); a CaseError if it
+    cannot run on this many ranks."""
     cls = get_model_class(cfg.model)
     comm = get_comm()
     if comm.size > 1 and not cls.distributed:
         raise CaseError(f"model = {cfg.model!r} does not run distributed yet; run it on one rank (without mpiexec/--ranks)")
+    if cfg.run.backend == "cuda":
+        if comm.size > 1:
+            raise CaseError("run.backend = 'cuda' runs on one rank; remove mpiexec/--ranks or use backend = 'cpu'")
+        try:
+            from .gpu.dispatch import build_model
+        except ModuleNotFoundError as exc:
+            raise CaseError(f"run.backend = 'cuda': the CUDA path is not available ({exc}); use backend = 'cpu'") from None
+        return build_model(cfg)
     return cls(cfg)
 
 
