@@ -1,0 +1,254 @@
+"""Solidification of a pure substance: the thermal phase-field model of PFHub benchmark 3.
+
+The solidification model of thesis §2.1.4 (Eqs 2.27–2.29 and 2.34, dendritic anisotropy
+Eq. 2.36, Kobayashi 1993) in the quantitative thin-interface form of Karma & Rappel
+(Phys. Rev. E 57 (1998) 4323) used by PFHub benchmark 3 (Jokisaari et al.,
+Comput. Mater. Sci. 149 (2018) 336):
+
+    τ(n) ∂φ/∂t = [φ − λU(1 − φ²)](1 − φ²) + ∇·(W²∇φ) + ∂x(|∇φ|² W ∂W/∂(∂xφ)) + ∂y(|∇φ|² W ∂W/∂(∂yφ))
+    ∂U/∂t      = D ∇²U + ½ ∂φ/∂t                                              (Eq. 2.34)
+
+φ = +1 solid, −1 liquid; U = (T − T_m)/(L/c_p) is the dimensionless temperature (latent
+heat L, heat capacity c_p); W(n) = W0 a(n), τ(n) = τ0 a(n)²; λ = D τ0/(a₂ W0²), a₂ = 0.6267,
+makes the interface kinetics vanish (Karma & Rappel 1998). Anisotropy: 1 + ε₄ cos 4(θ − θ0)
+in 2D, the cubic 1 − 3ε₄ + 4ε₄ Σ n_i⁴ in 3D (the same function; see
+:mod:`mesosteel.pf.solidification_kernels`).
+
+Units: the model is dimensionless, in the case's length and time units (grid units; the
+benchmark takes W0 = τ0 = 1). The dimensionless temperature is written as the grid field
+``U`` (the project's ``T`` is in kelvin: T = T_m + U L/c_p for a real material).
+Diagnostics: solid volume ∫(φ+1)/2 dV and fraction, free energy F, the conserved enthalpy
+∫(U − φ/2) dV and the tip position along the x axis (φ = 0 crossing).
+"""
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..config import CaseBase, StrictModel
+from ..errors import CaseError
+from ..model import choose_dt
+from .base import GridModel, kernel_threads
+from .grid import Grid, GridConfig, require_bc
+from .solidification_kernels import diagnostics_planes, flux_point, solidification_step
+
+#: a₂ of the thin-interface analysis (Karma & Rappel 1998): λ = D τ0 / (a₂ W0²) gives zero kinetics
+A2_KARMA_RAPPEL = 0.6267
+
+
+class SolidificationParams(StrictModel):
+    """``[solidification]``: the Karma–Rappel parameters (grid units)."""
+
+    W0: float = Field(1.0, gt=0, description="interface width W0 [grid length unit]")
+    tau0: float = Field(1.0, gt=0, description="relaxation time τ0 [grid time unit]")
+    diffusivity: float = Field(10.0, gt=0, description="thermal diffusivity D [length²/time]")
+    eps4: float = Field(0.05, ge=0, lt=1.0 / 15.0,
+                        description="anisotropy strength ε₄ (below 1/15: no missing orientations)")
+    theta0_deg: float = Field(0.0, description="crystal orientation θ0, rotation about z [degrees]")
+    coupling: float | None = Field(None, gt=0, description="λ; default D τ0/(0.6267 W0²) (zero interface kinetics)")
+    undercooling: float = Field(-0.3, description="Δ: initial dimensionless temperature U(t=0) everywhere")
+
+    @property
+    def lam(self) -> float:
+        return self.coupling if self.coupling is not None else self.diffusivity * self.tau0 / (A2_KARMA_RAPPEL * self.W0**2)
+
+
+class SeedConfig(StrictModel):
+    """``[seed]``: the initial solid, φ = −tanh((r − radius)/(√2 width)) (φ = 0 at r = radius)."""
+
+    radius: float = Field(8.0, gt=0, description="seed radius (φ = 0 contour) [grid length unit]")
+    centre: list[float] | None = Field(None, description="seed centre [grid length unit]; default the origin "
+                                       "(lower-left corner: a quarter/octant seed)")
+    width: float = Field(1.0, gt=0, description="interface width of the initial tanh profile [grid length unit]")
+    shape: Literal["sphere", "slab"] = Field("sphere", description="'sphere' (disc in 2D), or 'slab': solid for "
+                                             "x < radius (a flat front, for tests)")
+
+
+class SolidificationCase(CaseBase):
+    """Case schema of ``model = "solidification"``: [run], [grid], [solidification], [seed]."""
+
+    model: Literal["solidification"]
+    grid: GridConfig
+    solidification: SolidificationParams = Field(default_factory=SolidificationParams)
+    seed: SeedConfig = Field(default_factory=SeedConfig)
+
+    @model_validator(mode="after")
+    def _centre(self):
+        c = self.seed.centre
+        if c is not None and len(c) != len(self.grid.shape):
+            raise ValueError(f"seed.centre has {len(c)} entries; the grid has {len(self.grid.shape)} dimensions")
+        return self
+
+
+def anisotropy_range(eps4: float, ndim: int) -> tuple[float, float]:
+    """(min, max) of a(n): 2D 1 ± ε₄; 3D cubic 1 − 5ε₄/3 (⟨111⟩) and 1 + ε₄ (⟨100⟩)."""
+    return (1.0 - eps4, 1.0 + eps4) if ndim == 2 else (1.0 - 5.0 * eps4 / 3.0, 1.0 + eps4)
+
+
+def stiffness_max(W0: float, eps4: float, ndim: int, samples: int = 721) -> float:
+    """Largest eigenvalue of ∂J/∂(∇φ) (the Hessian of ½W(n)²|∇φ|², a function of n only)
+    over sampled directions, by central differences of the kernel's flux; for ε₄ = 0 it is W0²."""
+    if ndim == 2:
+        th = np.linspace(0.0, np.pi / 2, samples)
+        dirs = np.stack([np.cos(th), np.sin(th), np.zeros_like(th)], axis=1)
+    else:  # one octant suffices by cubic symmetry
+        u, v = np.meshgrid(np.linspace(0, np.pi / 2, 61), np.linspace(0, np.pi / 2, 61))
+        dirs = np.stack([np.sin(u) * np.cos(v), np.sin(u) * np.sin(v), np.cos(u)], axis=-1).reshape(-1, 3)
+    h = 1e-6
+    best = 0.0
+    for n in dirs:
+        H = np.empty((3, 3))
+        for c in range(3):
+            e = np.zeros(3)
+            e[c] = h
+            jp = np.array(flux_point(*(n + e), W0 * W0, eps4, 1.0, 0.0))
+            jm = np.array(flux_point(*(n - e), W0 * W0, eps4, 1.0, 0.0))
+            H[:, c] = (jp - jm) / (2 * h)
+        H = 0.5 * (H + H.T)[:ndim, :ndim]
+        best = max(best, float(np.linalg.eigvalsh(H).max()))
+    return best
+
+
+class Solidification(GridModel):
+    """Karma–Rappel solidification (PFHub BM3) on a 2D/3D grid; fields ``phi`` and ``U``."""
+
+    Config = SolidificationCase
+    field_units = {"phi": "1", "U": "L/c_p (dimensionless temperature)"}
+
+    def __init__(self, case: SolidificationCase):
+        super().__init__(case)
+        p = case.solidification
+        self.grid = g = Grid.from_config(case.grid)
+        require_bc(g, {"noflux", "periodic"}, "solidification")
+        g.check_memory(4)
+        self.p = p
+        self.lam = p.lam
+        d = g.ndim
+        a_min, _ = anisotropy_range(p.eps4, d)
+        # φ: forward Euler on τ_min ∂φ/∂t = −H_max k² φ − f″ φ with k² ≤ 4d/Δx²;
+        # f″ bound: −∂/∂φ of the reaction term ≤ 2 + 4λ|U|·2/(3√3), |U| ≤ |Δ| + 1
+        self.stiffness = stiffness_max(p.W0, p.eps4, d)
+        f2 = 2.0 + 4.0 * self.lam * (abs(p.undercooling) + 1.0) * 2.0 / (3.0 * math.sqrt(3.0))
+        dt_phi = 2.0 * p.tau0 * a_min**2 / (self.stiffness * 4.0 * d / g.spacing**2 + f2)
+        dt_U = g.stable_dt_diffusion(p.diffusivity)
+        self.dt_limit = min(dt_phi, dt_U)
+        self.dt_limits = {"phi": dt_phi, "U": dt_U}
+        self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety,
+                            what="solidification (W0, tau0, eps4, diffusivity, grid.spacing)")
+        phi = g.from_interior(self._seed(case.seed))
+        U = g.from_interior(np.full(g.shape[: d], p.undercooling))
+        self.fields = {"phi": phi, "U": U}
+        self._buf = {"phi": g.zeros(), "U": g.zeros()}
+        th = math.radians(p.theta0_deg)
+        self._rot = (math.cos(th), math.sin(th))
+        self._enthalpy0 = None
+        self._enthalpy0 = self.enthalpy()
+
+    def _seed(self, s: SeedConfig) -> np.ndarray:
+        g = self.grid
+        X = np.meshgrid(*g.centres(), indexing="ij")
+        centre = s.centre if s.centre is not None else [0.0] * g.ndim
+        if s.shape == "slab":
+            dist = X[0] - centre[0] - s.radius
+        else:
+            dist = np.sqrt(sum((x - c) ** 2 for x, c in zip(X, centre))) - s.radius
+        return -np.tanh(dist / (math.sqrt(2.0) * s.width))
+
+    # --- time stepping -----------------------------------------------------------------
+    def advance(self, nsteps: int) -> None:
+        with kernel_threads(self.grid.n_cells):
+            self._advance(nsteps)
+
+    def _advance(self, nsteps: int) -> None:
+        g, p = self.grid, self.p
+        c0, s0 = self._rot
+        inv_dx = 1.0 / g.spacing
+        is3d = g.ndim == 3
+        nx = g.shape[0]
+        for _ in range(nsteps):
+            phi, U = self.fields["phi"], self.fields["U"]
+            po, uo = self._buf["phi"], self._buf["U"]
+
+            def update(i0, i1):
+                solidification_step(phi, U, po, uo, inv_dx, p.tau0, p.W0**2, p.eps4, c0, s0, self.lam,
+                                    p.diffusivity, self.dt, is3d, i0, i1)
+
+            # both halos in flight while the planes that need neither are updated
+            reqs = g.fill_begin(phi) + g.fill_begin(U)
+            if g.distributed:
+                update(2, nx)
+                g.fill_end(reqs)
+                update(1, 2)
+                update(nx, nx + 1)
+            else:
+                update(1, nx + 1)
+            self.fields["phi"], self._buf["phi"] = po, phi
+            self.fields["U"], self._buf["U"] = uo, U
+            self.step += 1
+            self.time = self.step * self.dt
+        g.fill(self.fields["phi"])
+        g.fill(self.fields["U"])
+
+    # --- diagnostics -------------------------------------------------------------------
+    def _sums(self) -> np.ndarray:
+        g, p = self.grid, self.p
+        phi, U = self.fields["phi"], self.fields["U"]
+        g.fill(phi)
+        g.fill(U)
+        c0, s0 = self._rot
+        planes = diagnostics_planes(phi, U, 1.0 / g.spacing, p.W0**2, p.eps4, c0, s0, self.lam, g.ndim == 3)
+        return np.array([self.global_sum(np.ascontiguousarray(planes[:, c])) for c in range(3)]) * g.cell_volume
+
+    def enthalpy(self) -> float:
+        """∫(U − φ/2) dV, conserved with no-flux/periodic boundaries."""
+        return float(self._sums()[1])
+
+    def tip_position(self) -> float:
+        """Largest x where φ = 0 along the x axis (y = z = 0), linearly interpolated between
+        cell centres; the value on the axis is extrapolated from the two nearest rows,
+        φ(0) ≈ (9φ(Δx/2) − φ(3Δx/2))/8 (exact for a profile even in y, no-flux face).
+        NaN if φ < 0 along the whole axis."""
+        g = self.grid
+        phi = self.fields["phi"]
+        g.fill(phi)
+        if g.ndim == 2:
+            row = (9.0 * phi[:, 1, 1] - phi[:, 2, 1]) / 8.0 if g.shape[1] > 1 else phi[:, 1, 1]
+        else:
+            # φ(0, 0) ≈ φ00 + (φ00 − φ10)/8 + (φ00 − φ01)/8 (the same extrapolation along y and z)
+            row = phi[:, 1, 1] + (phi[:, 1, 1] - phi[:, 2, 1]) / 8.0 + (phi[:, 1, 1] - phi[:, 1, 2]) / 8.0
+        nx = g.shape[0]
+        # local crossings between padded planes i and i+1 (i = 1..nx; nx+1 is the halo/ghost)
+        a, b = row[1:nx + 1], row[2:nx + 2]
+        hit = np.nonzero((a >= 0.0) & (b < 0.0))[0]
+        if g._do_xhi:  # the ghost plane of the last rank is a boundary copy, not a cell
+            hit = hit[hit < nx - 1]
+        x = math.nan
+        if hit.size:
+            i = int(hit[-1])
+            frac = a[i] / (a[i] - b[i])
+            x = (g.i0 + i + 0.5 + frac) * g.spacing
+        if self.comm.size > 1:
+            xs = [v for v in self.comm.allgather(x) if not math.isnan(v)]
+            x = max(xs) if xs else math.nan
+        return x
+
+    def diagnostics(self) -> dict[str, float]:
+        sol, H, F = self._sums()
+        vol = self.grid.n_cells_global * self.grid.cell_volume
+        return {"solid_volume": float(sol), "solid_fraction": float(sol / vol), "free_energy": float(F),
+                "enthalpy": float(H),
+                "enthalpy_drift": float((H - self._enthalpy0) / abs(self._enthalpy0)) if self._enthalpy0 else 0.0,
+                "tip_x": float(self.tip_position())}
+
+    def summary(self) -> dict:
+        s = {"grid_shape": list(self.grid.global_shape[: self.grid.ndim]), "dt": self.dt, "dt_limit": self.dt_limit,
+             "dt_limit_phi": self.dt_limits["phi"], "dt_limit_U": self.dt_limits["U"], "lambda": self.lam,
+             "ranks": self.comm.size}
+        s.update(self.diagnostics())
+        return s
+
+    def tables(self) -> dict[str, dict[str, np.ndarray]]:
+        return {}

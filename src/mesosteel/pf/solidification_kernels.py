@@ -1,0 +1,203 @@
+"""Numba kernels of the solidification model (:mod:`mesosteel.pf.solidification`).
+
+Thermal Karma–Rappel model of PFHub benchmark 3 (grid units: lengths and times are those
+of the case; φ = +1 solid, −1 liquid; U the dimensionless temperature (T − T_m)/(L/c_p)):
+
+    τ(n) ∂φ/∂t = [φ − λU(1 − φ²)](1 − φ²) + ∇·J,       J = ∂/∂(∇φ) [½ W(n)² |∇φ|²]
+    ∂U/∂t      = D ∇²U + ½ ∂φ/∂t
+
+with W(n) = W0 a(n), τ(n) = τ0 a(n)². ``J`` is the gradient-energy flux; in 2D it is
+W²∇φ + |∇φ|² W ∂W/∂(∇φ), i.e. ∇·J = ∇·(W²∇φ) + ∂x(|∇φ|² W ∂W/∂(∂xφ)) + ∂y(|∇φ|² W ∂W/∂(∂yφ)),
+the anisotropic terms of Kobayashi (1993) written in conservative form (thesis Eq. 2.36).
+
+Anisotropy: the cubic form a(n) = 1 − 3ε₄ + 4ε₄ (n_x⁴ + n_y⁴ + n_z⁴) (Karma & Rappel,
+Phys. Rev. E 57 (1998) 4323, their 3D runs). In 2D (n_z = 0) it is *exactly*
+1 + ε₄ cos 4θ, since n_x⁴ + n_y⁴ = ¾ + ¼ cos 4θ, so one kernel serves both. The crystal
+axes are turned by θ0 about z: the gradient is rotated into the crystal frame, J is
+evaluated there and rotated back.
+
+Closed form of J (with s = |g|², q = Σ g_i⁴ / s², a = 1 − 3ε₄ + 4ε₄ q, g = ∇φ in the
+crystal frame): ∂a/∂g_i = 16 ε₄ g_i (g_i²/s − q)/s, hence
+
+    J_i = W0² a g_i [a + 16 ε₄ (g_i²/s − q)].
+
+Discretisation: J is evaluated on the cell faces (normal derivative by the two-point
+difference, tangential ones by averaging the central differences of the two cells), and
+∇·J by the difference of face fluxes, so ε₄ = 0 gives the 5/7-point Laplacian exactly and
+the φ update is in flux form. τ(n) uses the central gradient at the cell centre. The U
+update uses the 5/7-point Laplacian; with the same φ increment in both equations
+Σ (U − φ/2) is conserved to round-off with no-flux or periodic boundaries.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+from numba import prange
+
+#: |∇φ|² below which the direction n is undefined and a(n) is taken as 1 (bulk phases,
+#: where ∇·J and the driving force vanish anyway) [1/length²]
+GRAD2_TINY = 1e-24
+
+
+@nb.njit(inline="always")
+def _aniso_a(gx, gy, gz, eps4):
+    """a(n) for the gradient (gx, gy, gz) already in the crystal frame."""
+    s = gx * gx + gy * gy + gz * gz
+    if s < GRAD2_TINY:
+        return 1.0
+    q = (gx * gx * gx * gx + gy * gy * gy * gy + gz * gz * gz * gz) / (s * s)
+    return 1.0 - 3.0 * eps4 + 4.0 * eps4 * q
+
+
+@nb.njit(inline="always")
+def _flux(gx, gy, gz, W02, eps4, c0, s0):
+    """J = ∂[½ W0² a(n)² |g|²]/∂g for the lab-frame gradient g; (c0, s0) = (cos θ0, sin θ0)."""
+    # into the crystal frame (rotate by −θ0 about z)
+    hx = c0 * gx + s0 * gy
+    hy = -s0 * gx + c0 * gy
+    hz = gz
+    s = hx * hx + hy * hy + hz * hz
+    if s < GRAD2_TINY:
+        return W02 * gx, W02 * gy, W02 * gz
+    inv_s = 1.0 / s
+    nx2 = hx * hx * inv_s
+    ny2 = hy * hy * inv_s
+    nz2 = hz * hz * inv_s
+    q = nx2 * nx2 + ny2 * ny2 + nz2 * nz2
+    a = 1.0 - 3.0 * eps4 + 4.0 * eps4 * q
+    e16 = 16.0 * eps4
+    jx = W02 * a * hx * (a + e16 * (nx2 - q))
+    jy = W02 * a * hy * (a + e16 * (ny2 - q))
+    jz = W02 * a * hz * (a + e16 * (nz2 - q))
+    # back to the lab frame (rotate by +θ0)
+    return c0 * jx - s0 * jy, s0 * jx + c0 * jy, jz
+
+
+@nb.njit(cache=True)
+def flux_point(gx, gy, gz, W02, eps4, c0, s0):
+    """J at one gradient (for tests and the stability estimate)."""
+    return _flux(gx, gy, gz, W02, eps4, c0, s0)
+
+
+@nb.njit(cache=True)
+def aniso_point(gx, gy, gz, eps4, c0, s0):
+    """a(n) at one lab-frame gradient (for tests)."""
+    return _aniso_a(c0 * gx + s0 * gy, -s0 * gx + c0 * gy, gz, eps4)
+
+
+@nb.njit(inline="always")
+def _div_flux(p, i, j, k, inv_dx, W02, eps4, c0, s0, is3d):
+    """∇·J at cell (i, j, k) of padded ``p`` by differences of the six face fluxes."""
+    q4 = 0.25 * inv_dx
+    c = p[i, j, k]
+    # x faces: normal difference, tangential central differences averaged over the 2 cells
+    div = 0.0
+    for sgn in (1, -1):
+        ii = i + sgn
+        gx = sgn * (p[ii, j, k] - c) * inv_dx
+        gy = ((p[i, j + 1, k] + p[ii, j + 1, k]) - (p[i, j - 1, k] + p[ii, j - 1, k])) * q4
+        gz = 0.0
+        if is3d:
+            gz = ((p[i, j, k + 1] + p[ii, j, k + 1]) - (p[i, j, k - 1] + p[ii, j, k - 1])) * q4
+        jx, jy, jz = _flux(gx, gy, gz, W02, eps4, c0, s0)
+        div += sgn * jx
+    for sgn in (1, -1):
+        jj = j + sgn
+        gy = sgn * (p[i, jj, k] - c) * inv_dx
+        gx = ((p[i + 1, j, k] + p[i + 1, jj, k]) - (p[i - 1, j, k] + p[i - 1, jj, k])) * q4
+        gz = 0.0
+        if is3d:
+            gz = ((p[i, j, k + 1] + p[i, jj, k + 1]) - (p[i, j, k - 1] + p[i, jj, k - 1])) * q4
+        jx, jy, jz = _flux(gx, gy, gz, W02, eps4, c0, s0)
+        div += sgn * jy
+    if is3d:
+        for sgn in (1, -1):
+            kk = k + sgn
+            gz = sgn * (p[i, j, kk] - c) * inv_dx
+            gx = ((p[i + 1, j, k] + p[i + 1, j, kk]) - (p[i - 1, j, k] + p[i - 1, j, kk])) * q4
+            gy = ((p[i, j + 1, k] + p[i, j + 1, kk]) - (p[i, j - 1, k] + p[i, j - 1, kk])) * q4
+            jx, jy, jz = _flux(gx, gy, gz, W02, eps4, c0, s0)
+            div += sgn * jz
+    return div * inv_dx
+
+
+@nb.njit(parallel=True, cache=True)
+def div_flux_field(p, out, inv_dx, W02, eps4, c0, s0, is3d):
+    """out[interior] = ∇·J(∇p) (the kernel's gradient term alone; for tests)."""
+    nx = p.shape[0] - 2
+    ny = p.shape[1] - 2
+    nz = p.shape[2] - 2
+    for i in prange(1, nx + 1):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                out[i, j, k] = _div_flux(p, i, j, k, inv_dx, W02, eps4, c0, s0, is3d)
+
+
+@nb.njit(parallel=True, cache=True)
+def solidification_step(phi, U, phi_out, U_out, inv_dx, tau0, W02, eps4, c0, s0, lam, D, dt, is3d,
+                        i_lo, i_hi):
+    """One explicit Euler step of both equations on x-planes ``i_lo <= i < i_hi`` (padded
+    indices; all planes: 1, nx+1). Ghosts of ``phi`` and ``U`` must be filled.
+
+    φ' = φ + dt/τ(n) {[φ − λU(1 − φ²)](1 − φ²) + ∇·J};  U' = U + dt D ∇²U + (φ' − φ)/2.
+    """
+    ny = phi.shape[1] - 2
+    nz = phi.shape[2] - 2
+    h = 0.5 * inv_dx
+    inv_dx2 = inv_dx * inv_dx
+    for i in prange(i_lo, i_hi):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                p = phi[i, j, k]
+                u = U[i, j, k]
+                # τ(n) from the central gradient, in the crystal frame
+                gx = (phi[i + 1, j, k] - phi[i - 1, j, k]) * h
+                gy = (phi[i, j + 1, k] - phi[i, j - 1, k]) * h
+                gz = 0.0
+                if is3d:
+                    gz = (phi[i, j, k + 1] - phi[i, j, k - 1]) * h
+                a = _aniso_a(c0 * gx + s0 * gy, -s0 * gx + c0 * gy, gz, eps4)
+                one_m = 1.0 - p * p
+                rhs = (p - lam * u * one_m) * one_m + _div_flux(phi, i, j, k, inv_dx, W02, eps4, c0, s0, is3d)
+                dphi = dt * rhs / (tau0 * a * a)
+                lap = (U[i + 1, j, k] + U[i - 1, j, k]) + (U[i, j + 1, k] + U[i, j - 1, k]) - 4.0 * u
+                if is3d:
+                    lap += (U[i, j, k + 1] + U[i, j, k - 1]) - 2.0 * u
+                phi_out[i, j, k] = p + dphi
+                U_out[i, j, k] = u + dt * D * lap * inv_dx2 + 0.5 * dphi
+
+
+@nb.njit(parallel=True, cache=True)
+def diagnostics_planes(phi, U, inv_dx, W02, eps4, c0, s0, lam, is3d):
+    """Per x-plane sums (multiply by the cell volume): solid ∫(φ+1)/2, enthalpy ∫(U − φ/2),
+    and the free energy ∫[½ W(n)²|∇φ|² + f(φ, U)], f = −φ²/2 + φ⁴/4 + λUφ(1 − 2φ²/3 + φ⁴/5),
+    with the central gradient at cell centres. Returns an array (nx, 3)."""
+    nx = phi.shape[0] - 2
+    ny = phi.shape[1] - 2
+    nz = phi.shape[2] - 2
+    h = 0.5 * inv_dx
+    out = np.zeros((nx, 3))
+    for i in prange(1, nx + 1):
+        s_sol = 0.0
+        s_h = 0.0
+        s_f = 0.0
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                p = phi[i, j, k]
+                u = U[i, j, k]
+                gx = (phi[i + 1, j, k] - phi[i - 1, j, k]) * h
+                gy = (phi[i, j + 1, k] - phi[i, j - 1, k]) * h
+                gz = 0.0
+                if is3d:
+                    gz = (phi[i, j, k + 1] - phi[i, j, k - 1]) * h
+                a = _aniso_a(c0 * gx + s0 * gy, -s0 * gx + c0 * gy, gz, eps4)
+                g2 = gx * gx + gy * gy + gz * gz
+                p2 = p * p
+                f = -0.5 * p2 + 0.25 * p2 * p2 + lam * u * p * (1.0 - 2.0 * p2 / 3.0 + p2 * p2 / 5.0)
+                s_f += 0.5 * W02 * a * a * g2 + f
+                s_sol += 0.5 * (p + 1.0)
+                s_h += u - 0.5 * p
+        out[i - 1, 0] = s_sol
+        out[i - 1, 1] = s_h
+        out[i - 1, 2] = s_f
+    return out
