@@ -101,7 +101,8 @@ def test_3d_seed_keeps_cubic_symmetry():
 
 def test_initial_tip_is_the_seed_radius():
     m = make((40, 40), 0.8, seed={"radius": 8.0})
-    # φ = 0 exactly at r = 8; linear interpolation of tanh across its inflexion errs at O(Δx³)
+    # φ = 0 exactly at r = 8 = 10 Δx, midway between two centres: linear interpolation across
+    # the inflexion of tanh is then exact up to O(Δx³) terms (≈ 1e-4 here)
     assert m.tip_position() == pytest.approx(8.0, abs=2e-3)
 
 

@@ -149,7 +149,11 @@ class Solidification(GridModel):
 
     def _seed(self, s: SeedConfig) -> np.ndarray:
         g = self.grid
-        X = np.meshgrid(*g.centres(), indexing="ij")
+        # cell centres from the global index ((i0 + i + ½) Δx, not Grid.centres' i0 Δx + (i + ½) Δx):
+        # the same bits on any number of ranks
+        offs = (g.i0, 0, 0)
+        X = np.meshgrid(*[(o + np.arange(n) + 0.5) * g.spacing for o, n in zip(offs, g.shape[: g.ndim])],
+                        indexing="ij")
         centre = s.centre if s.centre is not None else [0.0] * g.ndim
         if s.shape == "slab":
             dist = X[0] - centre[0] - s.radius
