@@ -53,6 +53,7 @@ class SolidificationParams(StrictModel):
 
     @property
     def lam(self) -> float:
+        """λ: the given coupling, else D τ0/(a₂ W0²)."""
         return self.coupling if self.coupling is not None else self.diffusivity * self.tau0 / (A2_KARMA_RAPPEL * self.W0**2)
 
 
@@ -144,10 +145,10 @@ class Solidification(GridModel):
         self._buf = {"phi": g.zeros(), "U": g.zeros()}
         th = math.radians(p.theta0_deg)
         self._rot = (math.cos(th), math.sin(th))
-        self._enthalpy0 = None
         self._enthalpy0 = self.enthalpy()
 
     def _seed(self, s: SeedConfig) -> np.ndarray:
+        """Initial φ on this rank's cells: −tanh(d/(√2 width)), d the signed distance to the seed."""
         g = self.grid
         # cell centres from the global index ((i0 + i + ½) Δx, not Grid.centres' i0 Δx + (i + ½) Δx):
         # the same bits on any number of ranks
@@ -198,6 +199,7 @@ class Solidification(GridModel):
 
     # --- diagnostics -------------------------------------------------------------------
     def _sums(self) -> np.ndarray:
+        """[solid volume, enthalpy, free energy], summed over all ranks in plane order."""
         g, p = self.grid, self.p
         phi, U = self.fields["phi"], self.fields["U"]
         g.fill(phi)
@@ -240,6 +242,7 @@ class Solidification(GridModel):
         return x
 
     def diagnostics(self) -> dict[str, float]:
+        """Solid volume and fraction, F, enthalpy and its relative drift, tip position."""
         sol, H, F = self._sums()
         vol = self.grid.n_cells_global * self.grid.cell_volume
         return {"solid_volume": float(sol), "solid_fraction": float(sol / vol), "free_energy": float(F),
@@ -253,6 +256,3 @@ class Solidification(GridModel):
              "ranks": self.comm.size}
         s.update(self.diagnostics())
         return s
-
-    def tables(self) -> dict[str, dict[str, np.ndarray]]:
-        return {}
