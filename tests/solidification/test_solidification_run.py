@@ -43,3 +43,14 @@ def test_small_bm3_restart_is_bit_for_bit(tmp_path):
     a = read_frame(sorted((full / "fields").glob("*.h5"))[-1])["fields"]
     b = read_frame(sorted((part / "fields").glob("*.h5"))[-1])["fields"]
     assert np.array_equal(a["phi"], b["phi"]) and np.array_equal(a["U"], b["U"])
+
+
+def test_kelvin_temperature_in_frames(tmp_path):
+    # Fe: T_m = 1811 K, L/c_p ≈ 2.47e5 J/kg / 820 J/(kg K) ≈ 301 K (illustrative values)
+    out = tmp_path / "k"
+    mesosteel.run("solidification_bm3_small", out=out, steps=10,
+                  overrides={"run.output_every": 10, "solidification.melting_temperature_K": 1811.0,
+                             "solidification.hyperconductive_K": 301.0}, progress=False)
+    f = read_frame(sorted((out / "fields").glob("*.h5"))[-1])["fields"]
+    assert np.allclose(f["T"], 1811.0 + 301.0 * f["U"], rtol=0, atol=1e-9)
+    assert f["T"][-1, -1] == pytest.approx(1811.0 - 0.3 * 301.0, abs=1e-9)  # far melt still at Δ = −0.3

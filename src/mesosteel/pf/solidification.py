@@ -16,7 +16,8 @@ in 2D, the cubic 1 − 3ε₄ + 4ε₄ Σ n_i⁴ in 3D (the same function; see
 
 Units: the model is dimensionless, in the case's length and time units (grid units; the
 benchmark takes W0 = τ0 = 1). The dimensionless temperature is written as the grid field
-``U`` (the project's ``T`` is in kelvin: T = T_m + U L/c_p for a real material).
+``U``; the project's ``T`` is in kelvin, T = T_m + U L/c_p, and is written too when the
+case gives ``melting_temperature_K`` and ``hyperconductive_K`` (= L/c_p).
 Diagnostics: solid volume ∫(φ+1)/2 dV and fraction, free energy F, the conserved enthalpy
 ∫(U − φ/2) dV and the tip position along the x axis (φ = 0 crossing).
 """
@@ -50,6 +51,9 @@ class SolidificationParams(StrictModel):
     theta0_deg: float = Field(0.0, description="crystal orientation θ0, rotation about z [degrees]")
     coupling: float | None = Field(None, gt=0, description="λ; default D τ0/(0.6267 W0²) (zero interface kinetics)")
     undercooling: float = Field(-0.3, description="Δ: initial dimensionless temperature U(t=0) everywhere")
+    melting_temperature_K: float | None = Field(None, gt=0, description="T_m [K]; with hyperconductive_K, "
+                                                "frames also carry T = T_m + U L/c_p [K]")
+    hyperconductive_K: float | None = Field(None, gt=0, description="L/c_p, the unit of U [K]")
 
     @property
     def lam(self) -> float:
@@ -146,6 +150,15 @@ class Solidification(GridModel):
         th = math.radians(p.theta0_deg)
         self._rot = (math.cos(th), math.sin(th))
         self._enthalpy0 = self.enthalpy()
+
+    def frame(self):
+        """``phi`` and ``U``; also ``T`` [K] = T_m + U L/c_p when both are given."""
+        fr = super().frame()
+        p = self.p
+        if fr is not None and p.melting_temperature_K is not None and p.hyperconductive_K is not None:
+            fr.fields["T"] = p.melting_temperature_K + p.hyperconductive_K * fr.fields["U"]
+            fr.units["T"] = "K"
+        return fr
 
     def _seed(self, s: SeedConfig) -> np.ndarray:
         """Initial φ on this rank's cells: −tanh(d/(√2 width)), d the signed distance to the seed."""
