@@ -228,7 +228,8 @@ class Solidification(GridModel):
     def tip_position(self) -> float:
         """Largest x where φ = 0 along the x axis (y = z = 0), linearly interpolated between
         cell centres; the value on the axis is extrapolated from the two nearest rows,
-        φ(0) ≈ (9φ(Δx/2) − φ(3Δx/2))/8 (exact for a profile even in y, no-flux face).
+        φ(0) ≈ (9φ(Δx/2) − φ(3Δx/2))/8 (exact for a profile quadratic and even in y, as the
+        no-flux face makes it to leading order).
         NaN if φ < 0 along the whole axis."""
         g = self.grid
         phi = self.fields["phi"]
