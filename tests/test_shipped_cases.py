@@ -14,6 +14,6 @@ def test_case_validates_and_runs_two_steps(name, tmp_path):
     cfg = load_case(name)
     assert cfg.description, "every shipped case describes itself in one line"
     s = mesosteel.run(name, out=tmp_path / name, steps=2,
-                      overrides={"run.output_every": 1, "run.previews": "none", "run.checkpoint_every": 2},
+                      overrides={"run.output_every": 2, "run.previews": "none", "run.checkpoint_every": 2},
                       progress=False)
     assert s["status"] == "completed" and s["steps"] == 2

@@ -238,9 +238,9 @@ class Grid:
 
     def centres(self) -> list[np.ndarray]:
         """Cell-centre coordinates of this rank's cells along each of the ``ndim`` axes."""
-        out = [(np.arange(n) + 0.5) * self.spacing for n in self.shape[: self.ndim]]
-        out[0] = out[0] + self.i0 * self.spacing
-        return out
+        starts = [self.i0, 0, 0]
+        # (global index + ½)·Δx, so a distributed run has the same coordinates to the bit
+        return [(np.arange(n) + (s + 0.5)) * self.spacing for n, s in zip(self.shape[: self.ndim], starts)]
 
     def gather(self, local: np.ndarray):
         """The global interior array on rank 0 (None on other ranks); ``local`` itself
