@@ -12,6 +12,7 @@ MODELS: dict[str, str] = {
     "allen_cahn": "mesosteel.pf.allen_cahn:AllenCahn",
     "cahn_hilliard": "mesosteel.pf.cahn_hilliard:CahnHilliard",
     "martensite": "mesosteel.pf.martensite:Martensite",
+    "bainite": "mesosteel.pf.bainite:Bainite",
 }
 
 

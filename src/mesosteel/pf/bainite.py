@@ -1,0 +1,764 @@
+"""Phase-field model of bainite: martensitic sub-units with carbon partitioning,
+autocatalytic nucleation and sheaves (thesis §3.4, App. E, F).
+
+The model is the martensite model (:mod:`mesosteel.pf.martensite`, Eq. 3.19 with the NOTES
+sign, driving force Eq. 3.31, ids and masking) with
+
+* a **carbon field** c (mole fraction) obeying ∂c/∂t = ∇·(M_c ∇μ), μ = h(φ)μ_C^α(c, T) +
+  (1 − h(φ))μ_C^γ(c, T) (NOTES; Eq. 3.38 without the printed simplification 3.41), the
+  potentials from the CALPHAD model (:mod:`mesosteel.thermo`), in flux form so that total
+  carbon is conserved to round-off (:mod:`mesosteel.pf.bainite_kernel`);
+* a **local driving force** K(c, T) = ΔG_{α−γ}/V_m [J/m³] of each cell entering Eq. 3.31
+  through the variant of the cell's sub-unit; the sub-unit's aspect ratio from Eq. 3.33 with
+  K at its nucleation site;
+* a **sub-unit life cycle**: growth for ``subunits.lifetime_steps`` steps (7000 in the
+  thesis) or until the sub-unit touches a grain boundary, then φ of that sub-unit is frozen
+  while carbon keeps diffusing; growth only into cells with ΔG(γ→α) < −E (T0′,
+  E = 400 J/mol);
+* **nucleation** at grain boundaries (ΔG_m < G_N, ΔG_m the maximum nucleation driving force
+  with carbon partitioning, :meth:`mesosteel.thermo.FeC.nucleation_driving_force`,
+  G_N = 3.6375·W_s − 2540 J/mol, W_s in °C) and **autocatalysis**: random trials next to
+  the sub-units of a sheaf, accepted with probability p = ((ΔG(c) + E)/(ΔG(x̄) + E))^n,
+  which rises with the local driving force; a sheaf's sub-units share its variant.
+
+Units: SI (s, m, J/m³ for the φ equation, J/mol for potentials, mole fractions for carbon).
+∇φ in the driving force is per grid spacing (NOTES). Composition may be given in wt% or as
+a mole fraction (:func:`wt_percent_to_mole_fraction`). The time step is ``run.dt_safety`` ×
+the smaller of the explicit limits of the φ and the carbon equations
+(:meth:`Bainite.stability_limits`).
+"""
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..config import CaseBase, StrictModel
+from ..crystal import ALLOYS, euler_to_matrix, random_orientations
+from ..errors import CaseError
+from ..model import GridFrame, choose_dt
+from . import martensite_theory as th
+from .bainite_kernel import carbon_potential, carbon_update, driving_force_field, phi_step
+from .grid import Grid
+from .martensite import (AnalysisConfig, GrainsConfig, Martensite, MartensiteGridConfig,
+                         PhaseFieldConfig, StressConfig, _sym6)
+from .martensite_kernel import isotropic_weights
+from .microstructure import boundary_mask, voronoi_labels
+from .nucleation import seed_box, seed_profile
+
+#: atomic masses [g/mol] used for wt% ↔ mole fraction (IUPAC standard values)
+M_FE = 55.845
+M_C = 12.011
+
+
+def wt_percent_to_mole_fraction(wt_percent):
+    """Carbon mole fraction of a binary Fe–C alloy with ``wt_percent`` carbon by mass."""
+    w = np.asarray(wt_percent, dtype=float) / 100.0
+    nC = w / M_C
+    out = nC / (nC + (1.0 - w) / M_FE)
+    return float(out) if out.ndim == 0 else out
+
+
+def mole_fraction_to_wt_percent(x):
+    """Carbon wt% of a binary Fe–C alloy with carbon mole fraction ``x``."""
+    x = np.asarray(x, dtype=float)
+    out = 100.0 * x * M_C / (x * M_C + (1.0 - x) * M_FE)
+    return float(out) if out.ndim == 0 else out
+
+
+def arrhenius_ferrite(T_K: float) -> float:
+    """Carbon diffusivity in ferrite, 6.2e-7 exp(−80 kJ/mol / RT) m²/s (Porter & Easterling,
+    *Phase Transformations in Metals and Alloys*, Table 2.2)."""
+    return 6.2e-7 * math.exp(-80.0e3 / (8.3145 * T_K))
+
+
+def arrhenius_austenite(T_K: float) -> float:
+    """Carbon diffusivity in austenite, 2.3e-5 exp(−148 kJ/mol / RT) m²/s (ibid.)."""
+    return 2.3e-5 * math.exp(-148.0e3 / (8.3145 * T_K))
+
+
+# --------------------------------------------------------------------------------------
+# configuration
+
+
+class BainiteMaterialConfig(StrictModel):
+    """The ``[material]`` section: crystallography, elasticity, composition, thermodynamics."""
+
+    alloy: Literal[tuple(ALLOYS)] = Field("Fe-30Ni-0.3C", description="lattice-correspondence matrix of App. D Table 1")
+    correspondence: list[list[float]] | None = Field(None, description="3x3 matrix H overriding `alloy`")
+    poisson_ratio: float = Field(0.285, gt=0, lt=0.5, description="Poisson's ratio σ_p [-]")
+    f1: float = Field(0.85, gt=0, lt=1, description="in-plane strain coefficient f₁ = f₂ [-]")
+    temperature_K: float = Field(673.15, gt=0, description="isothermal transformation temperature [K]")
+    shear_modulus_Pa: float | None = Field(None, gt=0, description="shear modulus μ [Pa]; default Eq. 3.32")
+    carbon_mole_fraction: float | None = Field(None, gt=0, lt=0.2, description="mean carbon x̄ [mole fraction]")
+    carbon_wt_percent: float | None = Field(None, gt=0, lt=4, description="mean carbon [wt%] (instead of the mole fraction)")
+    molar_volume_m3: float = Field(7.1e-6, gt=0, description="molar volume per mole of Fe converting J/mol to J/m³ "
+                                   "[m³/mol]; 1.0e-6 reproduces the thesis' numbers (NOTES)")
+    stored_energy_J_mol: float = Field(400.0, ge=0, description="stored energy E of bainitic ferrite: growth needs "
+                                       "ΔG(γ→α) < −E (T0′) [J/mol of atoms]")
+
+    @model_validator(mode="after")
+    def _carbon(self):
+        if (self.carbon_mole_fraction is None) == (self.carbon_wt_percent is None):
+            raise ValueError("give exactly one of material.carbon_mole_fraction and material.carbon_wt_percent")
+        return self
+
+    @property
+    def x_mean(self) -> float:
+        if self.carbon_mole_fraction is not None:
+            return float(self.carbon_mole_fraction)
+        return wt_percent_to_mole_fraction(self.carbon_wt_percent)
+
+
+class BainitePhaseFieldConfig(PhaseFieldConfig):
+    """The ``[phase_field]`` section (as martensite; App. E: σ = 0.72 J/m²)."""
+
+    interface_energy_J_m2: float = Field(0.72, gt=0, description="interface energy σ [J/m²] (App. E)")
+    driving_force_scale: float = Field(96.0, gt=0, description="S: scale of the driving force relative to "
+                                       "capillarity [-]; 96 grows a sub-unit at 400 °C, x = 0.0111 (48 does not)")
+    gradient_bound: float = Field(0.1, gt=0, le=2, description="largest |∇φ| per cell assumed by the stability "
+                                  "limit [-] (0.1: the bound over every carbon content is 5x the martensite one; "
+                                  "runs are stable with it, docs/parts/bainite-decisions.md)")
+    stencil: Literal["isotropic"] = Field("isotropic", description="27-point isotropic stencils (only choice)")
+
+
+class CarbonConfig(StrictModel):
+    """The ``[carbon]`` section: the carbon equation ∂c/∂t = ∇·(M_c ∇μ)."""
+
+    mobility: Literal["atomic", "constant"] = Field(
+        "atomic", description="'atomic': M_c = D(φ) x(1−x)/(RT) from the per-phase diffusivities (default, NOTES); "
+        "'constant': M_c = constant_mobility (the thesis' choice)")
+    diffusivity_ferrite_m2_s: float | None = Field(None, gt=0, description="D_α [m²/s]; default Arrhenius "
+                                                   "6.2e-7 exp(−80 kJ/mol/RT)")
+    diffusivity_austenite_m2_s: float | None = Field(None, gt=0, description="D_γ [m²/s]; default Arrhenius "
+                                                     "2.3e-5 exp(−148 kJ/mol/RT)")
+    constant_mobility: float | None = Field(None, gt=0, description="M_c [mol m²/(J s)] when mobility = 'constant'")
+    boundary: Literal["noflux", "periodic"] = Field("noflux", description="carbon boundary condition on the domain faces")
+    x_floor: float = Field(1e-7, gt=0, lt=1e-2, description="smallest carbon mole fraction passed to the thermodynamic "
+                           "kernels (c itself is never clipped) [-]")
+    x_ceiling: float = Field(0.15, gt=0.02, lt=0.25, description="largest carbon mole fraction passed to the "
+                             "thermodynamic kernels [-]")
+
+    @model_validator(mode="after")
+    def _c(self):
+        if self.mobility == "constant" and self.constant_mobility is None:
+            raise ValueError("carbon.mobility = 'constant' needs carbon.constant_mobility [mol m^2/(J s)]")
+        return self
+
+
+class SubunitConfig(StrictModel):
+    """The ``[subunits]`` section: the life cycle of a sub-unit."""
+
+    lifetime_steps: int = Field(7000, ge=1, description="steps a sub-unit grows before it stops (thesis: 7000)")
+    stop_at_boundary: bool = Field(True, description="stop a sub-unit when it touches a grain boundary or face")
+    boundary_clearance_cells: float = Field(6.0, ge=0, description="boundary contacts within this distance of the "
+                                            "nucleation site do not stop the sub-unit (boundary nuclei) [cells]")
+    max_subunits: int = Field(64, ge=1, description="size of the sub-unit table (all sheaves)")
+
+
+class BSeedConfig(StrictModel):
+    """One ``[[nucleation.seeds]]`` entry: a sub-unit placed at a given point (new sheaf)."""
+
+    position: list[float] = Field(description="centre (unit: microstructure.coordinates)")
+    variant: int | Literal["random"] = Field("random", description="1..24 or 'random'")
+    step: int = Field(0, ge=0, description="step at which the sub-unit is placed")
+
+
+class BNucleationConfig(StrictModel):
+    """The ``[nucleation]`` section: given sub-units and grain-boundary nucleation."""
+
+    seeds: list[BSeedConfig] = Field(default_factory=list, description="sub-units at given points (each a sheaf)")
+    boundary_every: int | None = Field(None, ge=1, description="steps between grain-boundary nucleation trials")
+    boundary_max: int = Field(0, ge=0, description="maximum number of grain-boundary nuclei (sheaves)")
+    boundary_start: int = Field(0, ge=0, description="step of the first grain-boundary trial")
+    ws_celsius: float = Field(550.0, description="W_s, highest temperature of displacive ferrite nucleation "
+                              "[°C]: G_N = 3.6375·W_s − 2540 J/mol (Bhadeshia's universal nucleation function)")
+
+
+class AutocatalysisConfig(StrictModel):
+    """The ``[autocatalysis]`` section: new sub-units next to existing ones."""
+
+    every: int | None = Field(None, ge=1, description="steps between autocatalytic trials (none: off)")
+    trials: int = Field(20, ge=1, description="random trials per sheaf at each attempt")
+    distance_cells: list[float] = Field([3.0, 6.0], description="range of the distance of a trial site from a random "
+                                        "cell of the sheaf [cells]")
+    sharpness: float = Field(4.0, gt=0, description="n in p = ((ΔG(c)+E)/(ΔG(x̄)+E))^n [-]")
+    max_per_sheaf: int = Field(8, ge=1, description="sub-units per sheaf")
+    sequential: bool = Field(True, description="a sheaf tries a new sub-unit only when all its sub-units have stopped")
+
+
+class BainiteAnalysisConfig(AnalysisConfig):
+    record_every: int = Field(100, ge=1, description="steps between records of fractions and mean compositions")
+
+
+class BainiteConfig(CaseBase):
+    model: Literal["bainite"] = "bainite"
+    grid: MartensiteGridConfig
+    material: BainiteMaterialConfig
+    phase_field: BainitePhaseFieldConfig = Field(default_factory=BainitePhaseFieldConfig)
+    carbon: CarbonConfig = Field(default_factory=CarbonConfig)
+    microstructure: GrainsConfig = Field(default_factory=GrainsConfig)
+    nucleation: BNucleationConfig = Field(default_factory=BNucleationConfig)
+    autocatalysis: AutocatalysisConfig = Field(default_factory=AutocatalysisConfig)
+    subunits: SubunitConfig = Field(default_factory=SubunitConfig)
+    analysis: BainiteAnalysisConfig = Field(default_factory=BainiteAnalysisConfig)
+
+
+# --------------------------------------------------------------------------------------
+# model
+
+
+class Bainite(Martensite):
+    """Bainitic sub-units and sheaves with carbon partitioning (see the module docstring).
+
+    Reuses from :class:`~mesosteel.pf.martensite.Martensite`: the variant operators, the
+    polycrystal ids, coordinates, boundary-cell picking, plate analysis and range checks.
+    """
+
+    Config = BainiteConfig
+
+    def __init__(self, case: BainiteConfig):
+        # Model.__init__ only (the martensite constructor builds a constant-K state)
+        self.case = case
+        self.step = 0
+        self.time = 0.0
+        self.rng = np.random.default_rng(case.run.seed)
+        from ..thermo import FeC
+        from ..thermo import kernels as TK
+
+        mat, pf, ms = case.material, case.phase_field, case.microstructure
+        self.db = FeC()
+        self.T = float(mat.temperature_K)
+        self.RT = self.db.R * self.T if hasattr(self.db, "R") else 8.3145 * self.T
+        self.Qa = TK.fixed_T_coeffs(self.db.bcc, self.T)
+        self.Qg = TK.fixed_T_coeffs(self.db.fcc, self.T)
+        self.vm = float(mat.molar_volume_m3)
+        self.E = float(mat.stored_energy_J_mol)
+        self.x_mean = mat.x_mean
+        cb = case.carbon
+        self.xlo, self.xhi = float(cb.x_floor), float(cb.x_ceiling)
+
+        lam, sig = pf.half_thickness_m, pf.interface_energy_J_m2
+        self.dx = case.grid.spacing if case.grid.spacing is not None else 0.5 * lam
+        self.grid = Grid(case.grid.shape, self.dx, "noflux")
+        self.cgrid = Grid(case.grid.shape, self.dx, cb.boundary)
+        self.grid.check_memory(10)
+        self.eps2 = 3 * lam * sig / 1.1
+        self.omega = lam / (26.4 * sig)
+        self.a_lap = self.eps2 / self.dx**2
+        self.a_well = 1.0 / (2.0 * self.omega)
+        self.S = pf.driving_force_scale
+        self.stencil = 0
+
+        self.H = np.array(mat.correspondence if mat.correspondence is not None else ALLOYS[mat.alloy], dtype=float)
+        if self.H.shape != (3, 3) or abs(np.linalg.det(self.H)) < 1e-6:
+            raise CaseError("material.correspondence: expected an invertible 3x3 matrix")
+        self.mu = mat.shear_modulus_Pa if mat.shear_modulus_Pa is not None else th.shear_modulus(self.T)
+        self.K = self.driving_force(self.x_mean)
+        dg = float(self.db.delta_g(self.x_mean, self.T))
+        if not dg + self.E < 0:
+            raise CaseError(f"material: ΔG(γ→α) = {dg:.0f} J/mol at x = {self.x_mean:.4g}, {self.T} K is not below "
+                            f"-{self.E:g} J/mol (T0'): no bainite can grow; lower the carbon or the temperature")
+        self.aspect0 = self._aspect(self.K)
+        self.sigma = np.zeros((3, 3))
+        self.D_a = cb.diffusivity_ferrite_m2_s or arrhenius_ferrite(self.T)
+        self.D_g = cb.diffusivity_austenite_m2_s or arrhenius_austenite(self.T)
+
+        # --- microstructure (as martensite) ---------------------------------------------
+        shape = self.grid.shape
+        n = ms.grains
+        if ms.grain_seeds is not None:
+            seeds = np.asarray(ms.grain_seeds, dtype=float)
+            if seeds.shape != (n, 3):
+                raise CaseError(f"microstructure.grain_seeds: expected {n} points of 3 coordinates")
+            seeds = self._to_cells(seeds)
+        else:
+            seeds = self.rng.random((n, 3)) * np.array(shape)
+        if ms.orientations == "random":
+            G = random_orientations(self.rng, n)
+        else:
+            e = np.asarray(ms.orientations, dtype=float)
+            if e.shape != (n, 3):
+                raise CaseError(f"microstructure.orientations: expected {n} triples of Euler angles [rad] or 'random'")
+            G = euler_to_matrix(e)
+        self.n_grains = n
+        self.G = np.concatenate([np.eye(3)[None], G])
+        self.labels = voronoi_labels(shape, seeds)
+        ids = self.labels.copy()
+        ids[boundary_mask(self.labels)] = 0
+
+        # --- sub-unit table ---------------------------------------------------------------
+        self.max_plates = int(case.subunits.max_subunits)
+        n_ids = n + 1 + self.max_plates
+        self.parent = np.full(n_ids, -1, dtype=np.int64)
+        self.Q = np.zeros((n_ids, 6))         # Q0 = Aᵀ diag(f₁/d, f₂/d, 1/d) A [J/m³]
+        self.P = np.zeros((n_ids, 6))         # AᵀA [-]
+        self.active = np.zeros(n_ids, dtype=np.int64)
+        self.hit = np.zeros(n_ids, dtype=np.int64)
+        self.centre_ids = np.zeros((n_ids, 3))
+        self.plate_variant = np.zeros(self.max_plates, dtype=np.int64)
+        self.plate_step = np.zeros(self.max_plates, dtype=np.int64)
+        self.plate_stop = np.full(self.max_plates, -1, dtype=np.int64)
+        self.plate_aspect = np.zeros(self.max_plates)
+        self.plate_K = np.zeros(self.max_plates)
+        self.plate_sheaf = np.full(self.max_plates, -1, dtype=np.int64)
+        self.plate_sigma_N = np.zeros(self.max_plates)
+        self.plate_tau = np.zeros(self.max_plates)
+        self.plate_normal_pred = np.zeros((self.max_plates, 3))
+        self.plate_centre = np.zeros((self.max_plates, 3))
+        self.sheaf_variant = np.zeros(self.max_plates, dtype=np.int64)
+        self.sheaf_grain = np.zeros(self.max_plates, dtype=np.int64)
+        self.n_plates = 0
+        self.n_sheaves = 0
+        self.n_boundary_nuclei = 0
+        self.counts = np.zeros(4, dtype=np.int64)  # boundary trials, accepted, autocatalytic trials, accepted
+
+        # --- arrays -----------------------------------------------------------------------
+        self.phi = self.grid.zeros()
+        self.ids = np.full(self.grid.padded_shape, -1, dtype=np.int64)
+        self.ids[1:-1, 1:-1, 1:-1] = ids
+        self._phi2 = self.phi.copy()
+        self._ids2 = self.ids.copy()
+        self.dforce = self.grid.zeros()
+        self.c = self.grid.zeros()
+        self.c[1:-1, 1:-1, 1:-1] = self.x_mean
+        self._c2 = self.c.copy()
+        self._mu = self.grid.zeros()
+        self._mob = self.grid.zeros()
+        self.w = isotropic_weights()
+        self.carbon0 = self.total_carbon()
+        self.history = {k: [] for k in ("step", "time_s", "bainite_fraction", "x_austenite_mean", "x_ferrite_mean",
+                                        "n_subunits", "n_growing", "carbon_rel_change")}
+
+        # --- time step --------------------------------------------------------------------
+        self.dt_limit_phi, self.dt_limit_carbon = self.stability_limits()
+        self.dt_limit = min(self.dt_limit_phi, self.dt_limit_carbon)
+        which = "phi" if self.dt_limit_phi <= self.dt_limit_carbon else "carbon"
+        self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety,
+                            what=f"the bainite model (limited by the {which} equation)")
+        self.n_updates = self.grid.n_cells
+        self._nucleate(0)
+
+    # ----------------------------------------------------------------------------------
+    # thermodynamics
+    def driving_force(self, x) -> float:
+        """K(x, T) = ΔG_{α−γ}/V_m [J/m³] (ΔG per mole of Fe)."""
+        return float(self.db.driving_force(x, self.T, molar_volume=self.vm))
+
+    def _aspect(self, K: float) -> float:
+        mat = self.case.material
+        try:
+            return th.aspect_ratio(K, self.mu, mat.poisson_ratio, mat.f1)
+        except ValueError as exc:
+            raise CaseError(f"material: K = {K:g} J/m3 gives no sub-unit shape ({exc}); "
+                            "lower the carbon or use a smaller molar_volume_m3") from None
+
+    def stability_limits(self) -> tuple[float, float]:
+        """Explicit-Euler limits of dt [s] of the φ and the carbon equation.
+
+        φ: as :meth:`Martensite.stability_limit`, with the largest driving-force
+        coefficient |f/d + K| (f = f₁, 1) over K from K(x_floor) to K(x_T0′) (the carbon
+        range of growing sub-units) and 1/d over the aspect ratios of K(x̄)..K(x_T0′).
+
+        carbon: Δx²/(2·3·D_eff,max), D_eff = M_c ∂μ/∂x, the largest over both phases and
+        x in [x_floor, x_ceiling] (∂μ_C/∂x = (1 − x) G_m″); with the atomic mobility
+        D_eff = D x(1 − x)(1 − x)G_m″/(RT) stays close to D, with a constant M_c it grows
+        like RT/x as ferrite empties of carbon (NOTES, stiffness). With the atomic
+        mobility a second bound keeps c positive where a cell turns to ferrite: the
+        potential then jumps by up to Δμ = max|μ_C^α − μ_C^γ| (≈ RT ln of the partition
+        ratio, ~7 RT at 400 °C), and the outflow over 6 faces, 12 D dt Δμ/(RT Δx²) of the
+        cell's carbon, must stay below 1.
+        """
+        mat, pf, cb = self.case.material, self.case.phase_field, self.case.carbon
+        # K of the cells a growing sub-unit sees: x_floor (emptied ferrite) to x_T0' (the
+        # growth rule); 1/d of sub-units nucleated in austenite, whose carbon does not fall
+        # below the mean (ferrite rejects carbon): aspect ratios up to that of K(x̄)
+        x_t0p = float(self.db.t0(self.T, stored_energy=self.E))
+        Kc = [self.driving_force(self.xlo), self.driving_force(x_t0p)]
+        rs = [self.aspect0]
+        try:
+            rs.append(th.aspect_ratio(Kc[1], self.mu, mat.poisson_ratio, mat.f1))
+        except ValueError:
+            pass
+        inv_ds = [r * self.mu * math.pi / (4.0 * (1.0 - mat.poisson_ratio)) for r in rs]
+        # the diagonal entries f1/d + K and 1/d + K are linear in both: extremes at corners
+        c = max(abs(f * v + K) for f in (mat.f1, 1.0) for v in inv_ds for K in Kc)
+        lam_L = 52.0 / 9.0
+        q = c * np.linalg.norm(self.H, 2) ** 2 / self.a_lap
+        v = 2.0 * (30.0 / 16.0) * self.S * q * pf.gradient_bound
+        dt_phi = min(2.0 / lam_L, 1.0 / v) / (pf.mobility * self.a_lap)
+
+        xc = np.geomspace(self.xlo, self.xhi, 600)
+        dmu = np.maximum((1 - xc) * self.db.d2gibbs("BCC_A2", xc, self.T),
+                         (1 - xc) * self.db.d2gibbs("FCC_A1", xc, self.T))
+        # potential step between a ferrite and an austenite cell of the same carbon
+        jump = float(np.max(np.abs(self.db.chemical_potentials("BCC_A2", xc, self.T)[1]
+                                   - self.db.chemical_potentials("FCC_A1", xc, self.T)[1])))
+        if cb.mobility == "constant":
+            deff = cb.constant_mobility * float(np.max(dmu))
+            dt_pos = math.inf
+        else:
+            Dm = max(self.D_a, self.D_g)
+            deff = Dm * float(np.max(xc * (1 - xc) * dmu)) / self.RT
+            # positivity: a cell's outflow over 6 faces, M_face <= 2 M_cell (harmonic
+            # mean), must not exceed its carbon: 12 D dt jump/(RT dx^2) < 1
+            dt_pos = self.RT * self.dx**2 / (12.0 * Dm * jump)
+        self.potential_jump_J_mol = jump
+        dt_c = min(self.dx**2 / (6.0 * deff), dt_pos)
+        return dt_phi, dt_c
+
+    # ----------------------------------------------------------------------------------
+    # nucleation
+    def add_subunit(self, centre, grain: int, variant: int, sheaf: int | None = None) -> int:
+        """Place an App. D nucleus of ``variant`` in ``grain`` at ``centre`` (cell
+        coordinates), with the aspect ratio of Eq. 3.33 at the carbon of the nucleation
+        site; a new sheaf unless ``sheaf`` is given. Returns the sub-unit's id."""
+        if self.n_plates >= self.max_plates:
+            raise RuntimeError("sub-unit table full")
+        p = self.n_plates
+        pid = self.n_grains + 1 + p
+        cell = tuple(np.clip(np.rint(centre).astype(int), 0, np.array(self.grid.shape) - 1))
+        x_site = float(np.clip(self.grid.interior(self.c)[cell], self.xlo, self.xhi))
+        K_site = self.driving_force(x_site)
+        mat = self.case.material
+        try:
+            r = th.aspect_ratio(K_site, self.mu, mat.poisson_ratio, mat.f1)
+        except ValueError:
+            r = self.aspect0
+        A = self.variant_operators(grain)[variant - 1]
+        inv_d = r * self.mu * math.pi / (4.0 * (1.0 - mat.poisson_ratio))
+        self.Q[pid] = _sym6(th.quadratic_form(A, np.array([mat.f1 * inv_d, mat.f1 * inv_d, inv_d])))
+        self.P[pid] = _sym6(A.T @ A)
+        self.parent[pid] = grain
+        self.active[pid] = 1
+        self.hit[pid] = 0
+        self.centre_ids[pid] = centre
+        if sheaf is None:
+            sheaf = self.n_sheaves
+            self.sheaf_variant[sheaf] = variant
+            self.sheaf_grain[sheaf] = grain
+            self.n_sheaves += 1
+        self.plate_sheaf[p] = sheaf
+        self.plate_variant[p] = variant
+        self.plate_step[p] = self.step
+        self.plate_aspect[p] = r
+        self.plate_K[p] = K_site
+        self.plate_centre[p] = centre
+        self.plate_normal_pred[p] = th.predicted_normal(
+            th.quadratic_form(A, th.plate_coefficients(K_site, self.mu, r, mat.poisson_ratio, mat.f1)))
+        sl, rr = seed_box(self.grid.shape, centre)
+        inner = tuple(slice(s.start + 1, s.stop + 1) for s in sl)
+        ids = self.ids[inner]
+        phi = self.phi[inner]
+        prof = seed_profile(rr)
+        take = (prof > 0) & ((ids == grain) | ((ids == 0) & (rr <= 1.0) & (self.labels[sl] == grain)))
+        ids[take] = pid
+        phi[take] = np.maximum(phi[take], prof[take])
+        self.n_plates += 1
+        return pid
+
+    def growth_possible(self, x) -> np.ndarray:
+        """ΔG(γ→α) < −E at carbon ``x`` (the T0′ rule)."""
+        return np.asarray(self.db.delta_g(np.clip(x, self.xlo, self.xhi), self.T)) + self.E < 0
+
+    def acceptance(self, x) -> np.ndarray:
+        """Autocatalytic acceptance p = ((ΔG(x) + E)/(ΔG(x̄) + E))^n clipped to [0, 1]."""
+        dg = np.asarray(self.db.delta_g(np.clip(x, self.xlo, self.xhi), self.T)) + self.E
+        ref = float(self.db.delta_g(self.x_mean, self.T)) + self.E
+        return np.clip(dg / ref, 0.0, 1.0) ** self.case.autocatalysis.sharpness
+
+    def G_N(self) -> float:
+        """Universal nucleation function G_N = 3.6375·W_s − 2540 J/mol, W_s in °C."""
+        return 3.6375 * self.case.nucleation.ws_celsius - 2540.0
+
+    def _nucleate(self, step: int) -> None:
+        nuc = self.case.nucleation
+        for s in nuc.seeds:
+            if s.step == step and self.n_plates < self.max_plates:
+                pos = self._to_cells(s.position)
+                if len(pos) != 3:
+                    raise CaseError(f"nucleation.seeds.position = {s.position}: expected 3 coordinates")
+                cell = tuple(np.clip(np.rint(pos).astype(int), 0, np.array(self.grid.shape) - 1))
+                grain = int(self.labels[cell])
+                v = s.variant if isinstance(s.variant, int) else int(self.rng.integers(1, 25))
+                self.add_subunit(pos, grain, v)
+        if (nuc.boundary_every and self.n_boundary_nuclei < nuc.boundary_max and step >= nuc.boundary_start
+                and (step - nuc.boundary_start) % nuc.boundary_every == 0 and self.n_plates < self.max_plates):
+            self._boundary_trial()
+        ac = self.case.autocatalysis
+        if ac.every and step > 0 and step % ac.every == 0:
+            self._autocatalysis()
+
+    def _boundary_trial(self) -> None:
+        """One grain-boundary nucleation trial: a random boundary cell next to austenite of
+        its grain; accepted if ΔG_m(c) < G_N and growth is possible there (T0′)."""
+        cell = self._random_boundary_cell()
+        self.counts[0] += 1
+        if cell is None:
+            return
+        x = float(self.grid.interior(self.c)[cell])
+        dgm, _ = self.db.nucleation_driving_force(float(np.clip(x, self.xlo, self.xhi)), self.T)
+        if float(dgm) < self.G_N() and bool(self.growth_possible(x)):
+            grain = int(self.labels[cell])
+            self.add_subunit(np.array(cell, dtype=float), grain, int(self.rng.integers(1, 25)))
+            self.n_boundary_nuclei += 1
+            self.counts[1] += 1
+
+    def _autocatalysis(self) -> None:
+        """Random trials next to each sheaf (see the module docstring)."""
+        ac = self.case.autocatalysis
+        ids = self.grid.interior(self.ids)
+        phi = self.grid.interior(self.phi)
+        cint = self.grid.interior(self.c)
+        shape = np.array(self.grid.shape)
+        first = self.n_grains + 1
+        lo, hi = ac.distance_cells
+        for s in range(self.n_sheaves):
+            members = np.flatnonzero(self.plate_sheaf[:self.n_plates] == s)
+            if members.size >= ac.max_per_sheaf or self.n_plates >= self.max_plates:
+                continue
+            if ac.sequential and np.any(self.active[first + members]):
+                continue
+            cells = np.flatnonzero(np.isin(ids, first + members) & (phi > 0.5))
+            if cells.size == 0:
+                continue
+            grain = int(self.sheaf_grain[s])
+            for _ in range(ac.trials):
+                self.counts[2] += 1
+                base = np.array(np.unravel_index(int(cells[self.rng.integers(cells.size)]), ids.shape), dtype=float)
+                d = self.rng.normal(size=3)
+                d *= self.rng.uniform(lo, hi) / max(np.linalg.norm(d), 1e-12)
+                pos = base + d
+                cell = tuple(np.rint(pos).astype(int))
+                u = self.rng.random()
+                if any(ci < 1 or ci >= n - 1 for ci, n in zip(cell, shape)):
+                    continue
+                if ids[cell] != grain:
+                    continue
+                x = float(cint[cell])
+                if bool(self.growth_possible(x)) and u < float(self.acceptance(x)):
+                    self.add_subunit(pos, grain, int(self.sheaf_variant[s]), sheaf=s)
+                    self.counts[3] += 1
+                    break
+
+    # ----------------------------------------------------------------------------------
+    def advance(self, nsteps: int) -> None:
+        rec = self.case.analysis.record_every
+        pf, cb = self.case.phase_field, self.case.carbon
+        sub = self.case.subunits
+        first = self.n_grains + 1
+        hit_r2 = sub.boundary_clearance_cells**2
+        constant = 1 if cb.mobility == "constant" else 0
+        Mc = float(cb.constant_mobility or 0.0)
+        coef = self.dt / self.dx**2
+        if self.step == 0 and not self.history["step"]:
+            self._record()
+        for _ in range(nsteps):
+            if self.step > 0:
+                self._nucleate(self.step)
+            phi_step(self.phi, self.ids, self.c, self._phi2, self._ids2, self.dforce, self.parent, self.Q, self.P,
+                     self.active, self.hit, self.centre_ids, hit_r2, self.n_grains, self.w, self.a_lap,
+                     self.a_well, self.S, pf.mobility, self.dt, pf.claim_threshold, self.Qa, self.db.bcc, self.Qg,
+                     self.db.fcc, self.vm, self.E, self.xlo, self.xhi)
+            # carbon with the φ of the start of the step (explicit Euler for both)
+            carbon_potential(self.phi, self.c, self._mu, self._mob, self.Qa, self.db.bcc, self.Qg, self.db.fcc,
+                             constant, Mc, self.D_a, self.D_g, self.RT, self.xlo, self.xhi)
+            self.cgrid.fill(self._mu)
+            self.cgrid.fill(self._mob)
+            carbon_update(self.c, self._mu, self._mob, self._c2, coef)
+            self.phi, self._phi2 = self._phi2, self.phi
+            self.ids, self._ids2 = self._ids2, self.ids
+            self.c, self._c2 = self._c2, self.c
+            self.step += 1
+            self.time += self.dt
+            # life cycle
+            n = self.n_plates
+            if n:
+                act = self.active[first:first + n]
+                age = self.step - self.plate_step[:n]
+                stop = (act == 1) & ((age >= sub.lifetime_steps) |
+                                     ((self.hit[first:first + n] == 1) if sub.stop_at_boundary else False))
+                if stop.any():
+                    act[stop] = 0
+                    self.plate_stop[:n][stop] = self.step
+            if self.step % rec == 0:
+                self._record()
+
+    # ----------------------------------------------------------------------------------
+    # analysis
+    def total_carbon(self) -> float:
+        """Σ c over the cells (moles of C per mole of atoms × cells; conserved)."""
+        return float(np.sum(self.grid.interior(self.c)))
+
+    def phase_compositions(self) -> tuple[float, float, float]:
+        """(bainite fraction (φ > 0.5), mean c of the austenite (φ ≤ 0.5), mean c of the
+        ferrite (φ > 0.5)); NaN where a phase is absent."""
+        phi = self.grid.interior(self.phi)
+        c = self.grid.interior(self.c)
+        fer = phi > 0.5
+        nf = int(np.count_nonzero(fer))
+        f = nf / phi.size
+        xa = float(c[~fer].mean()) if nf < phi.size else math.nan
+        xf = float(c[fer].mean()) if nf else math.nan
+        return f, xa, xf
+
+    def bainite_fraction(self) -> float:
+        return self.phase_compositions()[0]
+
+    martensite_fraction = bainite_fraction
+
+    def _record(self) -> None:
+        f, xa, xf = self.phase_compositions()
+        n = self.n_plates
+        h = self.history
+        h["step"].append(self.step)
+        h["time_s"].append(self.time)
+        h["bainite_fraction"].append(f)
+        h["x_austenite_mean"].append(xa)
+        h["x_ferrite_mean"].append(xf)
+        h["n_subunits"].append(n)
+        h["n_growing"].append(int(self.active[self.n_grains + 1:self.n_grains + 1 + n].sum()))
+        h["carbon_rel_change"].append(self.total_carbon() / self.carbon0 - 1.0)
+
+    def driving_force_map(self) -> np.ndarray:
+        """K(c, T) [J/m³] of every cell (padded array)."""
+        out = self.grid.zeros()
+        driving_force_field(self.c, out, self.Qa, self.db.bcc, self.Qg, self.db.fcc, self.vm, self.xlo, self.xhi)
+        return out
+
+    def subunit_axes(self, p: int = 0):
+        """(centroid, normal, length axis, half-thickness, half-length) of sub-unit ``p``
+        from the second moments of its cells with φ > 0.5 (cell coordinates)."""
+        from .martensite_analysis import second_moments
+
+        cnt, mean, M = second_moments(self.grid.interior(self.ids), self.grid.interior(self.phi) > 0.5,
+                                      self.n_grains + 1 + p, 1)
+        w, v = np.linalg.eigh(M[0])
+        semi = np.sqrt(5 * np.maximum(w, 0))
+        return mean[0], v[:, 0], v[:, 2], semi[0], semi[2]
+
+    def line_profiles(self, p: int = 0, half_length_cells: int | None = None) -> dict[str, np.ndarray]:
+        """c and K(c) along the normal and along the length axis of sub-unit ``p``,
+        through its centroid (nearest-cell sampling); distances in cells."""
+        centre, nrm, lng, _, _ = self.subunit_axes(p)
+        L = half_length_cells or max(self.grid.shape) // 2
+        s = np.arange(-L, L + 1, dtype=float)
+        c = self.grid.interior(self.c)
+        K = self.grid.interior(self.driving_force_map())
+        out = {"distance_cells": s}
+        shape = np.array(self.grid.shape)
+        for name, ax in (("normal", nrm), ("length", lng)):
+            pts = np.rint(centre[None] + s[:, None] * ax[None]).astype(int)
+            ok = np.all((pts >= 0) & (pts < shape), axis=1)
+            pts = np.clip(pts, 0, shape - 1)
+            cv = np.where(ok, c[pts[:, 0], pts[:, 1], pts[:, 2]], np.nan)
+            kv = np.where(ok, K[pts[:, 0], pts[:, 1], pts[:, 2]], np.nan)
+            out[f"c_{name}"] = cv
+            out[f"driving_force_{name}_J_m3"] = kv
+        return out
+
+    def sheaves(self) -> dict[str, np.ndarray]:
+        """Per-sheaf table: grain, variant and the number of its sub-units."""
+        n = self.n_sheaves
+        cnt = np.bincount(self.plate_sheaf[:self.n_plates], minlength=n)[:n] if self.n_plates else np.zeros(n, int)
+        return {"sheaf": np.arange(n), "grain": self.sheaf_grain[:n].copy(), "variant": self.sheaf_variant[:n].copy(),
+                "n_subunits": cnt.astype(np.int64)}
+
+    # ----------------------------------------------------------------------------------
+    def frame(self) -> GridFrame:
+        g = self.grid
+        return GridFrame(
+            fields={"phi": g.interior(self.phi).copy(), "c": g.interior(self.c).copy(),
+                    "grain_id": g.interior(self.ids).astype(np.float64),
+                    "driving_force": g.interior(self.driving_force_map()).copy()},
+            spacing=(self.dx,) * 3, length_unit="m",
+            units={"phi": "1", "c": "mole fraction", "grain_id": "1", "driving_force": "J/m^3"},
+        )
+
+    _STATE = ("phi", "ids", "c", "parent", "Q", "P", "active", "hit", "centre_ids", "plate_variant", "plate_step",
+              "plate_stop", "plate_aspect", "plate_K", "plate_sheaf", "plate_normal_pred", "plate_centre",
+              "sheaf_variant", "sheaf_grain", "labels", "counts")
+    _HIST = ("step", "time_s", "bainite_fraction", "x_austenite_mean", "x_ferrite_mean", "n_subunits", "n_growing",
+             "carbon_rel_change")
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        out = {k: getattr(self, k) for k in self._STATE}
+        out["grain_G"] = self.G
+        out["scalars"] = np.array([self.n_plates, self.n_sheaves, self.n_boundary_nuclei], dtype=np.int64)
+        out["carbon0"] = np.array([self.carbon0])
+        out["history"] = np.array([self.history[k] for k in self._HIST], dtype=float).reshape(len(self._HIST), -1)
+        return out
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        for k in self._STATE:
+            getattr(self, k)[...] = arrays[k]
+        self.G = np.array(arrays["grain_G"])
+        self.n_plates, self.n_sheaves, self.n_boundary_nuclei = (int(v) for v in arrays["scalars"])
+        self.carbon0 = float(np.asarray(arrays["carbon0"])[0])
+        h = np.asarray(arrays["history"])
+        ints = {"step", "n_subunits", "n_growing"}
+        self.history = {k: [int(v) if k in ints else float(v) for v in h[i]] for i, k in enumerate(self._HIST)}
+
+    def check(self) -> None:
+        """Finite state (the history may hold NaN: no ferrite yet), φ within [−0.1, 1.1]
+        and c ≥ −1e-6 (an explicit step beyond its limit overshoots first)."""
+        from ..errors import ModelRangeError
+
+        for name, arr in self.state_arrays().items():
+            a = np.asarray(arr)
+            if name == "history" or a.dtype.kind != "f":
+                continue
+            bad = ~np.isfinite(a)
+            if bad.any():
+                idx = np.unravel_index(int(np.argmax(bad)), a.shape)
+                raise ModelRangeError(name, idx, self.step, value=float(a[idx]))
+        for name, arr, lo, hi in (("phi", self.phi, -0.1, 1.1), ("c", self.c, -1e-6, 1.0)):
+            v = self.grid.interior(arr)
+            bad = (v < lo) | (v > hi)
+            if bad.any():
+                idx = np.unravel_index(int(np.argmax(bad)), v.shape)
+                raise ModelRangeError(name, idx, self.step, what=f"left [{lo:g}, {hi:g}]", value=float(v[idx]))
+
+    def diagnostics(self) -> dict[str, float]:
+        f, xa, xf = self.phase_compositions()
+        return {"bainite_fraction": f, "x_austenite_mean": xa, "x_ferrite_mean": xf,
+                "n_subunits": float(self.n_plates),
+                "carbon_rel_change": self.total_carbon() / self.carbon0 - 1.0}
+
+    def summary(self) -> dict:
+        f, xa, xf = self.phase_compositions()
+        n = self.n_plates
+        return {
+            "temperature_K": self.T, "x_mean": float(self.x_mean), "bainite_fraction": f,
+            "x_austenite_mean": xa, "x_ferrite_mean": xf,
+            "x_T0prime": float(self.db.t0(self.T, stored_energy=self.E)),
+            "carbon_rel_change": self.total_carbon() / self.carbon0 - 1.0,
+            "dt_s": float(self.dt), "dt_limit_phi_s": float(self.dt_limit_phi),
+            "dt_limit_carbon_s": float(self.dt_limit_carbon), "driving_force_scale": float(self.S),
+            "K_mean_J_m3": float(self.K), "aspect_ratio_mean_carbon": float(self.aspect0),
+            "n_subunits": int(n), "n_sheaves": int(self.n_sheaves),
+            "n_growing": int(self.active[self.n_grains + 1:self.n_grains + 1 + n].sum()),
+            "boundary_trials": int(self.counts[0]), "boundary_nuclei": int(self.counts[1]),
+            "autocatalytic_trials": int(self.counts[2]), "autocatalytic_nuclei": int(self.counts[3]),
+        }
+
+    def subunits(self) -> dict[str, np.ndarray]:
+        """Per-sub-unit table: the martensite plate analysis plus sheaf, K at the
+        nucleation site and the step growth stopped."""
+        t = self.plates()
+        n = self.n_plates
+        for k in ("sigma_N_Pa", "tau_Pa"):
+            t.pop(k, None)
+        t["sheaf"] = self.plate_sheaf[:n].copy()
+        t["K_site_J_m3"] = self.plate_K[:n].copy()
+        t["stop_step"] = self.plate_stop[:n].copy()
+        return t
+
+    def tables(self) -> dict[str, dict[str, np.ndarray]]:
+        out = {"history": {k: np.asarray(v) for k, v in self.history.items()},
+               "subunits": self.subunits(), "sheaves": self.sheaves()}
+        if self.n_plates:
+            out["profiles"] = self.line_profiles(0)
+        return out

@@ -1,0 +1,261 @@
+"""Numba kernels of the bainite model (thesis §3.4, App. E, F): the martensite φ update with
+a local, carbon-dependent driving force, and the carbon equation in flux form.
+
+φ update (Eq. 3.19 with the NOTES sign, driving force Eq. 3.31)
+-----------------------------------------------------------------
+As :func:`mesosteel.pf.martensite_kernel.step_kernel` (isotropic 27-point stencils, ∇φ per
+grid spacing, the same masking by ids), except that the chemical free-energy change K is
+that of the cell's current carbon content, K(c, T) = ΔG_{α−γ}(c, T)/V_m [J/m³] from the
+CALPHAD kernels of :mod:`mesosteel.thermo.kernels`. The driving-force matrix of sub-unit p
+is linear in K (C = diag(f₁/d + K, f₂/d + K, 1/d + K), Eq. 3.29), so
+
+    Q_p(K) = Q0_p + K · P_p,   Q0_p = Aᵀ diag(f₁/d, f₂/d, 1/d) A,   P_p = Aᵀ A,
+
+with 1/d set by the sub-unit's aspect ratio (Eq. 3.33 with K at its nucleation site).
+Two further rules (thesis §3.4, App. E):
+
+* a sub-unit grows only while ``active[p]`` (it stops after a set number of steps or at a
+  grain boundary); the φ of a stopped sub-unit is frozen;
+* an austenite cell joins a growing sub-unit only if ΔG(γ→α) at its carbon content is
+  below −E (E = 400 J/mol: T0′, the stored energy of bainitic ferrite).
+
+Carbon (∂c/∂t = ∇·(M_c ∇μ), NOTES)
+-----------------------------------
+μ = h(φ) μ_C^α(c, T) + (1 − h(φ)) μ_C^γ(c, T) [J/mol], the carbon potential of each phase
+from the CALPHAD model; M_c either the atomic mobility D(φ)·c(1 − c)/(RT), D = h D_α +
+(1 − h) D_γ [m²/s], or a constant [mol m²/(J s)]. Face fluxes F = M_face (μ_j − μ_i)/Δx,
+M_face the harmonic mean of the two cells, are differenced, so the sum of c changes only by
+round-off. Ghost values of μ and M come from the boundary condition (no-flux: the adjacent
+cell, so the face flux is exactly zero; periodic: the opposite cell).
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from ..thermo import kernels as TK
+
+
+@nb.njit(cache=True, inline="always")
+def _h(p):
+    if p <= 0.0:
+        return 0.0
+    if p >= 1.0:
+        return 1.0
+    return p * p * p * (6.0 * p * p - 15.0 * p + 10.0)
+
+
+@nb.njit(cache=True, inline="always")
+def _clip(x, lo, hi):
+    return lo if x < lo else (hi if x > hi else x)
+
+
+@nb.njit(cache=True)
+def delta_g_atoms(Qa, Pa, Qg, Pg, x):
+    """ΔG = G_α − G_γ [J per mole of atoms] at mole fraction x (temperature of Qa, Qg)."""
+    return TK.g_mu_d2_fixed_T(Qa, Pa, x)[0] - TK.g_mu_d2_fixed_T(Qg, Pg, x)[0]
+
+
+@nb.njit(cache=True, parallel=True)
+def driving_force_field(c, out, Qa, Pa, Qg, Pg, vm, xlo, xhi):
+    """K(c, T) = ΔG/((1 − x) V_m) [J/m³] of every cell of padded ``c`` into ``out``."""
+    nx, ny, nz = c.shape[0] - 2, c.shape[1] - 2, c.shape[2] - 2
+    for i in nb.prange(1, nx + 1):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                x = _clip(c[i, j, k], xlo, xhi)
+                out[i, j, k] = TK.driving_force_density_fixed_T(Qa, Pa, Qg, Pg, x, vm)
+
+
+@nb.njit(cache=True, parallel=True)
+def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, centre, hit_r2,
+             n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa, Qg, Pg, vm, e_stored,
+             xlo, xhi):
+    """One explicit Euler step of φ on padded arrays (see the module docstring).
+
+    Parameters
+    ----------
+    phi, phi_new : float64 (nx+2, ny+2, nz+2), ghosts 0
+    ids, ids_new : int64, same shape, ghosts −1
+    c : float64, same shape: carbon mole fraction (read only)
+    dforce : float64, same shape; receives S·g [J/m³] on sub-unit cells, 0 elsewhere
+    parent : int64 (n_ids,); Q0, P : float64 (n_ids, 6) [J/m³] and [-] (xx yy zz xy xz yz)
+    active : int64 (n_ids,), 1 for growing sub-units
+    hit : int64 (n_ids,), set to 1 when a cell of sub-unit p with φ > 0.5 touches a grain
+        boundary / face cell (id 0) farther than sqrt(hit_r2) cells from ``centre[p]``
+    centre : float64 (n_ids, 3), nucleation site in interior cell coordinates
+    w : (3, 3, 3) isotropic weights; a_lap = ε²/Δx², a_well = 1/(2ω) [J/m³]; scale = S;
+    mobility M_φ [m³/(J s)]; dt [s]; claim: φ threshold for joining a sub-unit
+    Qa, Pa, Qg, Pg : fixed-T coefficients and packed vectors of ferrite and austenite
+    vm : molar volume [m³ per mole of Fe]; e_stored : E [J/mol atoms] of the growth rule
+    xlo, xhi : carbon range passed to the thermodynamic kernels
+
+    Returns
+    -------
+    number of cells that joined a sub-unit in this step
+    """
+    nx = phi.shape[0] - 2
+    ny = phi.shape[1] - 2
+    nz = phi.shape[2] - 2
+    sy = nz + 2
+    sx = (ny + 2) * (nz + 2)
+    ph = phi.reshape(-1)
+    idf = ids.reshape(-1)
+    cf = c.reshape(-1)
+    phn = phi_new.reshape(-1)
+    idn = ids_new.reshape(-1)
+    dff = dforce.reshape(-1)
+    offs = np.empty(27, dtype=np.int64)
+    wts = np.empty(27)
+    ex = np.empty(27)
+    ey = np.empty(27)
+    ez = np.empty(27)
+    m = 0
+    for di in range(-1, 2):
+        for dj in range(-1, 2):
+            for dk in range(-1, 2):
+                offs[m] = di * sx + dj * sy + dk
+                wts[m] = w[di + 1, dj + 1, dk + 1]
+                ex[m] = di
+                ey[m] = dj
+                ez[m] = dk
+                m += 1
+    face = np.array([sx, -sx, sy, -sy, 1, -1], dtype=np.int64)
+    nclaim = np.zeros(nx + 2, dtype=np.int64)
+    for i in nb.prange(1, nx + 1):
+        for j in range(1, ny + 1):
+            base = i * sx + j * sy
+            for k in range(1, nz + 1):
+                cc = np.uint64(base + k)
+                a = idf[cc]
+                p0 = ph[cc]
+                if a >= 1 and a <= n_grains:
+                    best = -1
+                    bphi = claim
+                    for m in range(27):
+                        q = np.uint64(base + k + offs[m])
+                        b = idf[q]
+                        if b > n_grains:
+                            if parent[b] == a and active[b] == 1:
+                                pb = ph[q]
+                                if pb > bphi:
+                                    bphi = pb
+                                    best = b
+                    if best >= 0:
+                        # growth rule: ΔG(γ→α) at this cell's carbon below −E (T0′)
+                        x = _clip(cf[cc], xlo, xhi)
+                        if delta_g_atoms(Qa, Pa, Qg, Pg, x) + e_stored >= 0.0:
+                            best = -1
+                    if best < 0:
+                        phn[cc] = p0
+                        idn[cc] = a
+                        dff[cc] = 0.0
+                        continue
+                    a = best
+                    nclaim[i] += 1
+                idn[cc] = a
+                if a <= n_grains or active[a] == 0:
+                    # grain boundary / face, or a sub-unit that stopped growing
+                    phn[cc] = p0
+                    dff[cc] = 0.0
+                    continue
+                pc = p0 if idf[cc] == a else 0.0
+                gx = 0.0
+                gy = 0.0
+                gz = 0.0
+                sw = 0.0
+                for m in range(27):
+                    q = np.uint64(base + k + offs[m])
+                    if idf[q] == a:
+                        wv = wts[m] * ph[q]
+                        sw += wv
+                        gx += ex[m] * wv
+                        gy += ey[m] * wv
+                        gz += ez[m] * wv
+                gx *= 3.0
+                gy *= 3.0
+                gz *= 3.0
+                lap = 6.0 * (sw - pc)
+                x = _clip(cf[cc], xlo, xhi)
+                K = TK.driving_force_density_fixed_T(Qa, Pa, Qg, Pg, x, vm)
+                q00 = Q0[a, 0] + K * P[a, 0]
+                q11 = Q0[a, 1] + K * P[a, 1]
+                q22 = Q0[a, 2] + K * P[a, 2]
+                q01 = Q0[a, 3] + K * P[a, 3]
+                q02 = Q0[a, 4] + K * P[a, 4]
+                q12 = Q0[a, 5] + K * P[a, 5]
+                g = scale * (q00 * gx * gx + q11 * gy * gy + q22 * gz * gz
+                             + 2.0 * (q01 * gx * gy + q02 * gx * gz + q12 * gy * gz))
+                hp = 30.0 * pc * pc * (1.0 - pc) * (1.0 - pc)
+                rate = mobility * (a_lap * lap - a_well * pc * (1.0 - pc) * (1.0 - 2.0 * pc) - hp * g)
+                pn = pc + dt * rate
+                phn[cc] = pn
+                dff[cc] = g
+                if pn > 0.5:
+                    for f in range(6):
+                        q = np.uint64(base + k + face[f])
+                        if idf[q] == 0:
+                            d0 = i - 1 - centre[a, 0]
+                            d1 = j - 1 - centre[a, 1]
+                            d2 = k - 1 - centre[a, 2]
+                            if d0 * d0 + d1 * d1 + d2 * d2 > hit_r2:
+                                hit[a] = 1
+    return nclaim.sum()
+
+
+@nb.njit(cache=True, parallel=True)
+def carbon_potential(phi, c, mu, mob, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, RT, xlo, xhi):
+    """Carbon potential μ [J/mol] and mobility M [mol m²/(J s)] of every interior cell.
+
+    ``constant`` = 1: M = Mc; 0: the atomic mobility M = (h D_a + (1 − h) D_g) x(1 − x)/(RT).
+    """
+    nx, ny, nz = c.shape[0] - 2, c.shape[1] - 2, c.shape[2] - 2
+    for i in nb.prange(1, nx + 1):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                x = _clip(c[i, j, k], xlo, xhi)
+                h = _h(phi[i, j, k])
+                # a phase of weight 0 is not evaluated (most cells are one phase)
+                if h == 0.0:
+                    mu[i, j, k] = TK.g_mu_d2_fixed_T(Qg, Pg, x)[2]
+                elif h == 1.0:
+                    mu[i, j, k] = TK.g_mu_d2_fixed_T(Qa, Pa, x)[2]
+                else:
+                    mua = TK.g_mu_d2_fixed_T(Qa, Pa, x)[2]
+                    mug = TK.g_mu_d2_fixed_T(Qg, Pg, x)[2]
+                    mu[i, j, k] = h * mua + (1.0 - h) * mug
+                if constant == 1:
+                    mob[i, j, k] = Mc
+                else:
+                    mob[i, j, k] = (h * D_a + (1.0 - h) * D_g) * x * (1.0 - x) / RT
+
+
+@nb.njit(cache=True, inline="always")
+def _hm(a, b):
+    """Harmonic mean of two mobilities (symmetric in a, b; 0 if either is 0)."""
+    s = a + b
+    return 2.0 * a * b / s if s > 0.0 else 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def carbon_update(c, mu, mob, c_new, coef):
+    """c_new = c + coef · Σ_faces M_face (μ_nb − μ) with coef = Δt/Δx² (flux form), M_face
+    the harmonic mean of the two cells (a cell emptied of carbon, M → 0, cannot be drained
+    below zero by a large potential step across the interface, as the arithmetic mean
+    allows).
+
+    ``mu`` and ``mob`` must have their ghosts filled by the boundary condition.
+    """
+    nx, ny, nz = c.shape[0] - 2, c.shape[1] - 2, c.shape[2] - 2
+    for i in nb.prange(1, nx + 1):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                m0 = mob[i, j, k]
+                u0 = mu[i, j, k]
+                s = (_hm(m0, mob[i + 1, j, k]) * (mu[i + 1, j, k] - u0)
+                     + _hm(m0, mob[i - 1, j, k]) * (mu[i - 1, j, k] - u0)
+                     + _hm(m0, mob[i, j + 1, k]) * (mu[i, j + 1, k] - u0)
+                     + _hm(m0, mob[i, j - 1, k]) * (mu[i, j - 1, k] - u0)
+                     + _hm(m0, mob[i, j, k + 1]) * (mu[i, j, k + 1] - u0)
+                     + _hm(m0, mob[i, j, k - 1]) * (mu[i, j, k - 1] - u0))
+                c_new[i, j, k] = c[i, j, k] + coef * s
