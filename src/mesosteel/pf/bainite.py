@@ -40,6 +40,7 @@ from ..crystal import ALLOYS, euler_to_matrix, random_orientations
 from ..errors import CaseError
 from ..model import GridFrame, choose_dt
 from . import martensite_theory as th
+from .base import kernel_threads
 from .bainite_kernel import carbon_potential, carbon_update, driving_force_field, phi_step
 from .grid import Grid
 from .martensite import (AnalysisConfig, GrainsConfig, Martensite, MartensiteGridConfig,
@@ -288,6 +289,7 @@ class Bainite(Martensite):
         self.labels = voronoi_labels(shape, seeds)
         ids = self.labels.copy()
         ids[boundary_mask(self.labels)] = 0
+        self.base_ids = ids.copy()   # the austenite ids, to release untransformed cells
 
         # --- sub-unit table ---------------------------------------------------------------
         self.max_plates = int(case.subunits.max_subunits)
@@ -545,6 +547,10 @@ class Bainite(Martensite):
 
     # ----------------------------------------------------------------------------------
     def advance(self, nsteps: int) -> None:
+        with kernel_threads(self.grid.n_cells):   # one thread on small grids (pf.base)
+            self._advance(nsteps)
+
+    def _advance(self, nsteps: int) -> None:
         rec = self.case.analysis.record_every
         pf, cb = self.case.phase_field, self.case.carbon
         sub = self.case.subunits
@@ -580,11 +586,26 @@ class Bainite(Martensite):
                 age = self.step - self.plate_step[:n]
                 stop = (act == 1) & ((age >= sub.lifetime_steps) |
                                      ((self.hit[first:first + n] == 1) if sub.stop_at_boundary else False))
+                if self.step % 50 == 0:
+                    # a nucleus that has dissolved (no cell with φ > 0.5 after 50 steps) stops
+                    vol = np.bincount(np.maximum(self.grid.interior(self.ids)[self.grid.interior(self.phi) > 0.5]
+                                                 - first, -1) + 1, minlength=n + 1)[1:n + 1]
+                    stop |= (act == 1) & (age >= 50) & (vol == 0)
                 if stop.any():
                     act[stop] = 0
                     self.plate_stop[:n][stop] = self.step
+                    self._release(first + np.flatnonzero(stop))
             if self.step % rec == 0:
                 self._record()
+
+    def _release(self, pids) -> None:
+        """Return the cells of stopped sub-units ``pids`` that never transformed (φ below
+        the claim threshold) to their austenite grain (or boundary), with φ = 0."""
+        ids = self.grid.interior(self.ids)
+        phi = self.grid.interior(self.phi)
+        free = np.isin(ids, pids) & (phi < self.case.phase_field.claim_threshold)
+        ids[free] = self.base_ids[free]
+        phi[free] = 0.0
 
     # ----------------------------------------------------------------------------------
     # analysis
@@ -679,7 +700,7 @@ class Bainite(Martensite):
 
     _STATE = ("phi", "ids", "c", "parent", "Q", "P", "active", "hit", "centre_ids", "plate_variant", "plate_step",
               "plate_stop", "plate_aspect", "plate_K", "plate_sheaf", "plate_normal_pred", "plate_centre",
-              "sheaf_variant", "sheaf_grain", "labels", "counts")
+              "sheaf_variant", "sheaf_grain", "labels", "base_ids", "counts")
     _HIST = ("step", "time_s", "bainite_fraction", "x_austenite_mean", "x_ferrite_mean", "n_subunits", "n_growing",
              "carbon_rel_change")
 
