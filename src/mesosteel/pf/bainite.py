@@ -599,11 +599,12 @@ class Bainite(Martensite):
                 self._record()
 
     def _release(self, pids) -> None:
-        """Return the cells of stopped sub-units ``pids`` that never transformed (φ below
-        the claim threshold) to their austenite grain (or boundary), with φ = 0."""
+        """Return the cells of stopped sub-units ``pids`` that did not transform (φ ≤ 0.5:
+        the diffuse rim, ~6 cells wide down to the claim threshold) to their austenite grain
+        (or boundary), with φ = 0, so that later sub-units can nucleate and grow there."""
         ids = self.grid.interior(self.ids)
         phi = self.grid.interior(self.phi)
-        free = np.isin(ids, pids) & (phi < self.case.phase_field.claim_threshold)
+        free = np.isin(ids, pids) & (phi <= 0.5)
         ids[free] = self.base_ids[free]
         phi[free] = 0.0
 
