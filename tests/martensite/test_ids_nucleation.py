@@ -9,7 +9,7 @@ from mesosteel.errors import CaseError
 from mesosteel.pf.microstructure import boundary_mask, grain_ids, voronoi_labels
 from mesosteel.pf.nucleation import seed_profile
 
-from conftest import THESIS_EULER_1, THESIS_EULER_2, make_model
+from martensite_helpers import THESIS_EULER_1, THESIS_EULER_2, make_model
 
 
 def test_seed_profile_app_d():
@@ -147,3 +147,36 @@ def test_range_check_names_the_cell():
     m.phi[3, 4, 5] = 1.5
     with pytest.raises(ModelRangeError, match=r"phi left \[-0.1, 1.1\].*cell \(2, 3, 4\)"):
         m.check()
+
+
+def test_voronoi_kernel_matches_kdtree():
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(0)
+    seeds = rng.random((20, 3)) * [13, 11, 9]
+    lab = voronoi_labels((13, 11, 9), seeds)
+    pts = np.indices((13, 11, 9)).reshape(3, -1).T.astype(float)
+    d, idx = cKDTree(seeds).query(pts, k=2)
+    clear = d[:, 1] - d[:, 0] > 1e-9  # away from exact ties
+    assert np.array_equal(lab.ravel()[clear], idx[clear, 0] + 1)
+    many = rng.random((80, 3)) * [13, 11, 9]  # k-d tree path
+    lab2 = voronoi_labels((13, 11, 9), many)
+    assert lab2.min() >= 1 and lab2.max() <= 80
+
+
+def test_K_from_the_thermo_module():
+    """With mesosteel.thermo (Gustafson 1985) and 1.0e-6 m3/mol, K at 673.15 K is the NOTES'
+    -1780 and -1336 J/mol Fe x 1e6 for x = 0.0111 and 0.0211 (NOTES quote 4 digits: 1 J/mol)."""
+    pytest.importorskip("mesosteel.thermo")
+    for x, K_ref in ((0.0111, -1780e6), (0.0211, -1336e6)):
+        m = make_model({"grid": {"shape": [12, 12, 12]},
+                        "material": {"K_J_m3": None, "carbon_mole_fraction": x, "temperature_K": 673.15,
+                                     "molar_volume_m3": 1.0e-6, "shear_modulus_Pa": 67e9}})
+        assert abs(m.K - K_ref) < 1e6
+        assert 0 < m.aspect0 < 0.0455
+
+
+def test_best_variant_needs_a_stress():
+    with pytest.raises(CaseError, match="best"):
+        make_model({"grid": {"shape": [12, 12, 12]},
+                    "nucleation": {"seeds": [{"position": [6, 6, 6], "variant": "best"}]}})

@@ -30,7 +30,6 @@ Time in s, lengths in m, energies in J/m³. Explicit Euler; the time step is
 """
 from __future__ import annotations
 
-import math
 from typing import Literal
 
 import numpy as np
@@ -41,13 +40,13 @@ from ..crystal import (
     ALLOYS,
     cube_rotations,
     euler_to_matrix,
-    matrix_to_euler,
     random_orientations,
     sample_frame_operator,
 )
 from ..errors import CaseError, ModelRangeError
 from ..model import GridFrame, Model, choose_dt
 from . import martensite_theory as th
+from .base import kernel_threads
 from .grid import Grid
 from .martensite_kernel import isotropic_weights, step_kernel
 from .microstructure import boundary_mask, voronoi_labels
@@ -198,6 +197,7 @@ class Martensite(Model):
     """Martensite plates growing in polycrystalline austenite (see the module docstring)."""
 
     Config = MartensiteConfig
+    time_unit = "s"
 
     def __init__(self, case: MartensiteConfig):
         super().__init__(case)
@@ -225,6 +225,10 @@ class Martensite(Model):
         except ValueError as exc:
             raise CaseError(f"material.K_J_m3 = {self.K:g}: {exc}; use a more negative K") from None
         self.sigma = np.array(case.stress.sigma_Pa, dtype=float)
+        uses_best = case.nucleation.boundary_variant == "best" and case.nucleation.boundary_every
+        if not np.any(self.sigma) and (uses_best or any(s.variant == "best" for s in case.nucleation.seeds)):
+            raise CaseError("nucleation: variant = 'best' picks the largest interaction with the applied stress; "
+                            "set stress.sigma_Pa or use 'random' or a variant number")
 
         # --- microstructure -------------------------------------------------------------
         shape = self.grid.shape
@@ -342,8 +346,7 @@ class Martensite(Model):
 
     def variant_operators(self, grain: int) -> np.ndarray:
         """The 24 sample-frame operators A_k = H R_k Gᵀ of grain ``grain`` (24, 3, 3)."""
-        HR = self.H[None] @ cube_rotations()
-        return HR @ self.G[grain].T[None]
+        return sample_frame_operator(self.G[grain], self.H[None] @ cube_rotations())
 
     def _choose_variant(self, grain: int, how) -> int:
         if isinstance(how, int):
@@ -431,6 +434,10 @@ class Martensite(Model):
         rec = self.case.analysis.record_every
         if self.step == 0 and not self.history["step"]:
             self._record()
+        with kernel_threads(self.grid.n_cells):  # one thread for small grids (pf.base)
+            self._advance(nsteps, rec)
+
+    def _advance(self, nsteps: int, rec: int) -> None:
         for _ in range(nsteps):
             if self.step > 0:
                 self._nucleate(self.step)
