@@ -87,13 +87,15 @@ def single(n=64, steps=1500):
     fig.savefig(IMG / "bainite-carbon-vs-time.png", dpi=80)
     plt.close(fig)
     pr = snaps[-1][2]
-    sel_f = (np.abs(s) > ht) & (np.abs(s) <= ht + 4)
-    sel_t = (np.abs(s) > hl) & (np.abs(s) <= hl + 4)
     out = {"case": "single", "n": n, "steps": m.step, "wall_s": wall, "half_thickness_cells": ht,
            "half_length_cells": hl, "c_ferrite_core": float(np.nanmin(pr["c_normal"])),
-           "c_face_max": float(np.nanmax(pr["c_normal"][sel_f])),
-           "c_tip_max": float(np.nanmax(pr["c_length"][sel_t])) if sel_t.any() else None,
-           "K_face_max": float(np.nanmax(pr["driving_force_normal_J_m3"][sel_f])),
+           # the peaks of c (and of K, least negative) on the two lines lie in the austenite
+           # next to the broad faces and beyond the tips (ferrite holds ~1e-5)
+           "c_face_max": float(np.nanmax(pr["c_normal"])),
+           "c_tip_max": float(np.nanmax(pr["c_length"])),
+           "K_face_max": float(np.nanmax(pr["driving_force_normal_J_m3"])),
+           "K_tip_max": float(np.nanmax(pr["driving_force_length_J_m3"])),
+           "K_core": float(np.nanmin(pr["driving_force_normal_J_m3"])),
            "K_mean": m.K, "carbon_rel_change": m.total_carbon() / m.carbon0 - 1, **_short(m.summary())}
     return out
 
