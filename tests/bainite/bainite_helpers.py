@@ -16,6 +16,7 @@ def single_subunit(n=32, boundary="noflux", **extra):
         "material": {"temperature_K": 673.15, "carbon_mole_fraction": 0.0111, "shear_modulus_Pa": 67e9,
                      "molar_volume_m3": 1.0e-6},
         "carbon": {"diffusivity_ferrite_m2_s": 2e-6, "diffusivity_austenite_m2_s": 2e-7, "boundary": boundary},
+        "phase_field": {"gradient_bound": 0.1},          # as cases/bainite_single_subunit.toml
         "microstructure": {"orientations": [[0.0, 0.0, 0.0]]},
         "nucleation": {"seeds": [{"position": [(n - 1) / 2] * 3, "variant": 1}]},
     }

@@ -69,6 +69,7 @@ def test_linear_diffusion_matches_analytic_decay():
     n = 32
     m = make_model({"grid": {"shape": [n, 9, 9]},
                     "material": {"temperature_K": 673.15, "carbon_mole_fraction": X0, "molar_volume_m3": 1e-6},
+                    "phase_field": {"gradient_bound": 0.1},   # no sub-unit: a larger step
                     "carbon": {"diffusivity_ferrite_m2_s": 2e-6, "diffusivity_austenite_m2_s": 2e-6,
                                "boundary": "periodic"}})
     eps = 1e-6
@@ -82,8 +83,9 @@ def test_linear_diffusion_matches_analytic_decay():
     expect = (1 - m.dt * lam) ** steps          # explicit Euler amplification
     got = np.sum((m.grid.interior(m.c)[:, 0, 0] - X0) * np.sin(2 * np.pi * (i + 0.5) / n)) / (eps * n / 2)
     assert expect < 0.9                          # the mode has decayed measurably
-    # eps/x = 1e-4: the nonlinearity of mu(x) changes the rate by ~1e-4 relative
-    assert got == pytest.approx(expect, rel=1e-3)
+    # eps/x = 1e-4: the quadratic part of mu(x) feeds the 2k mode, not this one; the rate
+    # changes at O((eps/x)^2) = 1e-8 (measured agreement 3e-12)
+    assert got == pytest.approx(expect, rel=1e-6)
 
 
 def test_carbon_partitions(grown_subunit):

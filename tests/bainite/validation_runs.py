@@ -28,6 +28,15 @@ from mesosteel.config import load_case  # noqa: E402
 from mesosteel.registry import get_model_class  # noqa: E402
 
 
+def advance_checked(m, steps, chunk=250):
+    """Advance with the model's range check every ``chunk`` steps."""
+    while steps > 0:
+        k = min(chunk, steps)
+        m.advance(k)
+        m.check()
+        steps -= k
+
+
 def run_case(name, overrides):
     case = load_case(ROOT / "cases" / f"{name}.toml", overrides)
     return get_model_class("bainite")(case)
@@ -50,7 +59,7 @@ def single(n=64, steps=1500):
     t0 = time.time()
     snaps = []
     for target in (250, 500, 1000, steps):
-        m.advance(target - m.step)
+        advance_checked(m, target - m.step)
         pr = m.line_profiles(0, n // 2 - 1)
         snaps.append((m.step, m.time, pr))
     wall = time.time() - t0
@@ -77,7 +86,7 @@ def single(n=64, steps=1500):
     plt.close(fig)
     fig, a = plt.subplots(figsize=(5.5, 3.6))
     for step, t, pr in snaps:
-        a.plot(pr["distance_cells"], pr["c_normal"], label=f"step {step} ({t * 1e9:.1f} ns)")
+        a.plot(pr["distance_cells"], pr["c_normal"], label=f"step {step} ({t * 1e9:.3f} ns)")
     a.set_xlim(-15, 15)
     a.set_xlabel("distance across the sub-unit [cells]")
     a.set_ylabel("c (mole fraction)")
@@ -132,22 +141,22 @@ def _sheaf_picture(m, fname, title):
     plt.close(fig)
 
 
-def sheaf(n=48, steps=3000):
+def sheaf(n=40, steps=6000):
     m = run_case("bainite_appendix_e", [f"grid.shape=[{n},{n},{n}]", f"run.steps={steps}",
-                                        "subunits.lifetime_steps=600"])
+                                        "subunits.lifetime_steps=2000", "autocatalysis.every=200"])
     t0 = time.time()
-    m.advance(steps)
+    advance_checked(m, steps)
     _sheaf_picture(m, "bainite-sheaf.png", f"App. E case, {n}³, 500 °C, 0.241 wt% C, step {m.step}")
     return {"case": "appendix_e", "n": n, "steps": m.step, "wall_s": time.time() - t0,
             "sheaf_counts": m.sheaves()["n_subunits"].tolist(), **_short(m.summary())}
 
 
-def grains(n=48, steps=3000):
+def grains(n=40, steps=6000):
     m = run_case("bainite_two_grains", [f"grid.shape=[{n},{n},{n}]", f"run.steps={steps}",
-                                        "nucleation.boundary_every=100", "subunits.lifetime_steps=600",
-                                        "autocatalysis.every=100"])
+                                        "nucleation.boundary_every=200", "subunits.lifetime_steps=1500",
+                                        "autocatalysis.every=200"])
     t0 = time.time()
-    m.advance(steps)
+    advance_checked(m, steps)
     _sheaf_picture(m, "bainite-two-grains.png", f"two grains, {n}³, six boundary nuclei + autocatalysis, step {m.step}")
     return {"case": "two_grains", "n": n, "steps": m.step, "wall_s": time.time() - t0,
             "sheaf_counts": m.sheaves()["n_subunits"].tolist(), **_short(m.summary())}
@@ -162,7 +171,7 @@ def incomplete(n=32, steps=None, extra=()):
     last_change = 0
     while m.step < m.case.run.steps:
         before = (m.n_plates, m.bainite_fraction())
-        m.advance(500)
+        advance_checked(m, 500)
         if (m.n_plates, m.bainite_fraction()) != before:
             last_change = m.step
         n_growing = int(m.active[m.n_grains + 1:m.n_grains + 1 + m.n_plates].sum())

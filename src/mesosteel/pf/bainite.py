@@ -44,7 +44,7 @@ from .base import kernel_threads
 from .bainite_kernel import carbon_potential, carbon_update, driving_force_field, phi_step
 from .grid import Grid
 from .martensite import (AnalysisConfig, GrainsConfig, Martensite, MartensiteGridConfig,
-                         PhaseFieldConfig, StressConfig, _sym6)
+                         PhaseFieldConfig, _sym6)
 from .martensite_kernel import isotropic_weights
 from .microstructure import boundary_mask, voronoi_labels
 from .nucleation import seed_box, seed_profile
@@ -119,9 +119,9 @@ class BainitePhaseFieldConfig(PhaseFieldConfig):
     interface_energy_J_m2: float = Field(0.72, gt=0, description="interface energy σ [J/m²] (App. E)")
     driving_force_scale: float = Field(96.0, gt=0, description="S: scale of the driving force relative to "
                                        "capillarity [-]; 96 grows a sub-unit at 400 °C, x = 0.0111 (48 does not)")
-    gradient_bound: float = Field(0.1, gt=0, le=2, description="largest |∇φ| per cell assumed by the stability "
-                                  "limit [-] (0.1: the bound over every carbon content is 5x the martensite one; "
-                                  "runs are stable with it, docs/parts/bainite-decisions.md)")
+    gradient_bound: float = Field(0.5, gt=0, le=2, description="largest |∇φ| per cell assumed by the stability "
+                                  "limit [-] (0.5 as martensite: a sub-unit against a boundary wall has ~0.5; "
+                                  "docs/parts/bainite-decisions.md)")
     stencil: Literal["isotropic"] = Field("isotropic", description="27-point isotropic stencils (only choice)")
 
 
