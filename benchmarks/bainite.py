@@ -72,27 +72,32 @@ def main():
         step_kernel(phi, ids, phi2, ids2, df, m.parent, Qm, m.n_grains, m.w, 0, m.a_lap, m.a_well, m.S,
                     pf.mobility, m.dt, pf.claim_threshold)
 
+    def phi_only():
+        phi_step(phi, ids, c, phi2, ids2, df, m.parent, m.Q, m.P, m.active, m.hit, m.centre_ids, 36.0,
+                 m.n_grains, m.w, m.a_lap, m.a_well, m.S, pf.mobility, m.dt, pf.claim_threshold, m.Qa, m.db.bcc,
+                 m.Qg, m.db.fcc, m.vm, m.E, m.xlo, m.xhi)
+
     def bain():
         phi_step(phi, ids, c, phi2, ids2, df, m.parent, m.Q, m.P, m.active, m.hit, m.centre_ids, 36.0,
                  m.n_grains, m.w, m.a_lap, m.a_well, m.S, pf.mobility, m.dt, pf.claim_threshold, m.Qa, m.db.bcc,
                  m.Qg, m.db.fcc, m.vm, m.E, m.xlo, m.xhi)
-        carbon_potential(phi, c, mu, mob, m.Qa, m.db.bcc, m.Qg, m.db.fcc, 0, 0.0, m.D_a, m.D_g, m.RT, m.xlo, m.xhi)
+        carbon_potential(phi, c, mu, mob, m.Qa, m.db.bcc, m.Qg, m.db.fcc, 0, 0.0, m.D_a, m.D_g, m.RT, m.xlo, m.xhi, m.fast_mu)
         m.cgrid.fill(mu)
         m.cgrid.fill(mob)
         carbon_update(c, mu, mob, c2, coef)
 
     def carbon_only():
-        carbon_potential(phi, c, mu, mob, m.Qa, m.db.bcc, m.Qg, m.db.fcc, 0, 0.0, m.D_a, m.D_g, m.RT, m.xlo, m.xhi)
+        carbon_potential(phi, c, mu, mob, m.Qa, m.db.bcc, m.Qg, m.db.fcc, 0, 0.0, m.D_a, m.D_g, m.RT, m.xlo, m.xhi, m.fast_mu)
         m.cgrid.fill(mu)
         m.cgrid.fill(mob)
         carbon_update(c, mu, mob, c2, coef)
 
-    for f in (mart, bain, carbon_only):
+    for f in (mart, bain, carbon_only, phi_only):
         f()  # compile / warm
     res = {}
     # interleave the repeats so that load changes hit both alike
     for r in range(a.repeats):
-        for name, f in (("martensite", mart), ("bainite", bain), ("carbon", carbon_only)):
+        for name, f in (("martensite", mart), ("bainite", bain), ("carbon", carbon_only), ("phi", phi_only)):
             t = time.perf_counter()
             for _ in range(a.steps):
                 f()

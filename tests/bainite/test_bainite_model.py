@@ -235,3 +235,19 @@ def test_constant_mobility_is_stiffer():
     Mc = deff / ((1 - X0) * db.d2gibbs("BCC_A2", X0, 673.15))
     k = single_subunit(12, carbon={"mobility": "constant", "constant_mobility": float(Mc)})
     assert k.dt_limit_carbon < 1e-2 * m.dt_limit_carbon
+
+
+def test_lean_carbon_potential_matches_the_thermodynamics():
+    # the one-logarithm mu_C of the carbon kernel against FeC.chemical_potentials (the
+    # general kernel path, itself checked against pycalphad): round-off agreement
+    from mesosteel.pf.bainite_kernel import fast_potential_ok, mu_c_folded
+    from mesosteel.thermo import kernels as TK
+
+    db = FeC()
+    x = np.array([1e-7, 1e-4, 0.0111, 0.05, 0.14])
+    for T in (673.15, 773.15):
+        Qa, Qg = TK.fixed_T_coeffs(db.bcc, T), TK.fixed_T_coeffs(db.fcc, T)
+        assert fast_potential_ok(Qa, Qg)
+        for Q, name in ((Qa, "BCC_A2"), (Qg, "FCC_A1")):
+            got = np.array([mu_c_folded(Q, v) for v in x])
+            np.testing.assert_allclose(got, db.chemical_potentials(name, x, T)[1], rtol=1e-12)

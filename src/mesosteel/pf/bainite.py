@@ -41,7 +41,8 @@ from ..errors import CaseError
 from ..model import GridFrame, choose_dt
 from . import martensite_theory as th
 from .base import kernel_threads
-from .bainite_kernel import carbon_potential, carbon_update, driving_force_field, phi_step
+from .bainite_kernel import (carbon_potential, carbon_update, driving_force_field, fast_potential_ok,
+                             phi_step)
 from .grid import Grid
 from .martensite import (AnalysisConfig, GrainsConfig, Martensite, MartensiteGridConfig,
                          PhaseFieldConfig, _sym6)
@@ -235,6 +236,7 @@ class Bainite(Martensite):
         self.RT = self.db.R * self.T if hasattr(self.db, "R") else 8.3145 * self.T
         self.Qa = TK.fixed_T_coeffs(self.db.bcc, self.T)
         self.Qg = TK.fixed_T_coeffs(self.db.fcc, self.T)
+        self.fast_mu = fast_potential_ok(self.Qa, self.Qg)
         self.vm = float(mat.molar_volume_m3)
         self.E = float(mat.stored_energy_J_mol)
         self.x_mean = mat.x_mean
@@ -570,7 +572,8 @@ class Bainite(Martensite):
                      self.db.fcc, self.vm, self.E, self.xlo, self.xhi)
             # carbon with the φ of the start of the step (explicit Euler for both)
             carbon_potential(self.phi, self.c, self._mu, self._mob, self.Qa, self.db.bcc, self.Qg, self.db.fcc,
-                             constant, Mc, self.D_a, self.D_g, self.RT, self.xlo, self.xhi)
+                             constant, Mc, self.D_a, self.D_g, self.RT, self.xlo, self.xhi,
+                             self.fast_mu)
             self.cgrid.fill(self._mu)
             self.cgrid.fill(self._mob)
             carbon_update(self.c, self._mu, self._mob, self._c2, coef)

@@ -30,6 +30,8 @@ cell, so the face flux is exactly zero; periodic: the opposite cell).
 """
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -48,6 +50,30 @@ def _h(p):
 @nb.njit(cache=True, inline="always")
 def _clip(x, lo, hi):
     return lo if x < lo else (hi if x > hi else x)
+
+
+@nb.njit(cache=True, inline="always")
+def mu_c_folded(Q, x):
+    """μ_C [J/mol] of an interstitial phase Fe_a(C,Va)_b at x from fixed-T coefficients
+    ``Q = fixed_T_coeffs(P, T)`` whose magnetic term is folded into the end members
+    (``Q[9] == 1``): μ_C = G_f′(y)/b with one logarithm, ln(y/(1−y)), instead of the two
+    of the general kernel (same formula as :func:`mesosteel.thermo.kernels._gf`; agrees
+    with ``mu_c_fixed_T`` to ~1e-13 relative)."""
+    a = Q[1]
+    b = Q[2]
+    y = a * x / (b * (1.0 - x))
+    yv = 1.0 - y
+    sg = y - yv
+    S = Q[6] + sg * (Q[7] + sg * Q[8])
+    dS = Q[7] + 2.0 * sg * Q[8]
+    return (Q[5] - Q[4] + Q[3] * math.log(y / yv) - sg * S + 2.0 * y * yv * dS) / b
+
+
+@nb.njit(cache=True, inline="always")
+def _mu(Q, P, x, fast):
+    if fast:
+        return mu_c_folded(Q, x)
+    return TK.g_mu_d2_fixed_T(Q, P, x)[2]
 
 
 @nb.njit(cache=True)
@@ -204,10 +230,12 @@ def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, 
 
 
 @nb.njit(cache=True, parallel=True)
-def carbon_potential(phi, c, mu, mob, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, RT, xlo, xhi):
+def carbon_potential(phi, c, mu, mob, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, RT, xlo, xhi, fast):
     """Carbon potential μ [J/mol] and mobility M [mol m²/(J s)] of every interior cell.
 
     ``constant`` = 1: M = Mc; 0: the atomic mobility M = (h D_a + (1 − h) D_g) x(1 − x)/(RT).
+    ``fast``: use :func:`mu_c_folded` (both phases interstitial with a folded magnetic term,
+    see :func:`fast_potential_ok`).
     """
     nx, ny, nz = c.shape[0] - 2, c.shape[1] - 2, c.shape[2] - 2
     for i in nb.prange(1, nx + 1):
@@ -217,13 +245,11 @@ def carbon_potential(phi, c, mu, mob, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, RT
                 h = _h(phi[i, j, k])
                 # a phase of weight 0 is not evaluated (most cells are one phase)
                 if h == 0.0:
-                    mu[i, j, k] = TK.g_mu_d2_fixed_T(Qg, Pg, x)[2]
+                    mu[i, j, k] = _mu(Qg, Pg, x, fast)
                 elif h == 1.0:
-                    mu[i, j, k] = TK.g_mu_d2_fixed_T(Qa, Pa, x)[2]
+                    mu[i, j, k] = _mu(Qa, Pa, x, fast)
                 else:
-                    mua = TK.g_mu_d2_fixed_T(Qa, Pa, x)[2]
-                    mug = TK.g_mu_d2_fixed_T(Qg, Pg, x)[2]
-                    mu[i, j, k] = h * mua + (1.0 - h) * mug
+                    mu[i, j, k] = h * _mu(Qa, Pa, x, fast) + (1.0 - h) * _mu(Qg, Pg, x, fast)
                 if constant == 1:
                     mob[i, j, k] = Mc
                 else:
@@ -259,3 +285,9 @@ def carbon_update(c, mu, mob, c_new, coef):
                      + _hm(m0, mob[i, j, k + 1]) * (mu[i, j, k + 1] - u0)
                      + _hm(m0, mob[i, j, k - 1]) * (mu[i, j, k - 1] - u0))
                 c_new[i, j, k] = c[i, j, k] + coef * s
+
+
+def fast_potential_ok(Qa, Qg) -> bool:
+    """True if both fixed-T vectors describe interstitial phases (model 0) with the magnetic
+    term folded into the end members, so that :func:`mu_c_folded` is exact."""
+    return all(int(Q[0]) == 0 and Q[9] == 1.0 for Q in (Qa, Qg))
