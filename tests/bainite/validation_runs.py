@@ -58,7 +58,7 @@ def single(n=64, steps=1500):
     m = run_case("bainite_single_subunit", [f"grid.shape=[{n},{n},{n}]", f"run.steps={steps}"])
     t0 = time.time()
     snaps = []
-    for target in (250, 500, 1000, steps):
+    for target in sorted({250, 500, 1000, steps // 2, steps}):
         advance_checked(m, target - m.step)
         pr = m.line_profiles(0, n // 2 - 1)
         snaps.append((m.step, m.time, pr))
@@ -209,6 +209,8 @@ if __name__ == "__main__":
     kw = {}
     if "--n" in sys.argv:
         kw["n"] = int(sys.argv[sys.argv.index("--n") + 1])
+    if "--steps" in sys.argv:
+        kw["steps"] = int(sys.argv[sys.argv.index("--steps") + 1])
     extra = [a for a in sys.argv[2:] if "=" in a]
     funcs = {"single": single, "sheaf": sheaf, "grains": grains, "incomplete": incomplete}
     for name, f in funcs.items():
