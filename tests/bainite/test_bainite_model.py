@@ -251,3 +251,14 @@ def test_lean_carbon_potential_matches_the_thermodynamics():
         for Q, name in ((Qa, "BCC_A2"), (Qg, "FCC_A1")):
             got = np.array([mu_c_folded(Q, v) for v in x])
             np.testing.assert_allclose(got, db.chemical_potentials(name, x, T)[1], rtol=1e-12)
+
+
+def test_constant_mobility_runs_and_conserves():
+    db = FeC()
+    Mc = 2e-6 / ((1 - X0) * db.d2gibbs("BCC_A2", X0, 673.15))
+    m = single_subunit(16, carbon={"mobility": "constant", "constant_mobility": float(Mc)})
+    s0 = m.total_carbon()
+    m.advance(30)
+    m.check()
+    assert abs(m.total_carbon() / s0 - 1.0) < 1e-10
+    assert np.ptp(m.grid.interior(m.c)) > 0      # carbon moved
