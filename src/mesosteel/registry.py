@@ -14,6 +14,7 @@ MODELS: dict[str, str] = {
     "martensite": "mesosteel.pf.martensite:Martensite",
     "sph": "mesosteel.sph.model:SPH",
     "solidification": "mesosteel.pf.solidification:Solidification",
+    "bainite": "mesosteel.pf.bainite:Bainite",
 }
 
 
