@@ -70,14 +70,22 @@ def build_c(tmp: Path):
     return so, " ".join(cmd[:3])
 
 
-def best_time(fn, repeat):
-    fn()  # warm-up (and JIT compile)
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return min(ts), float(np.median(ts))
+def interleaved_times(fns: dict, repeat: int, every: dict | None = None) -> dict:
+    """Time each kernel once per round, round after round, so that a load from other
+    processes hits all of them alike; returns {name: (best, median)}. ``every[name] = k``
+    times that kernel only every k-th round (the slow NumPy version)."""
+    every = every or {}
+    for fn in fns.values():
+        fn()  # warm-up (and JIT compile)
+    ts = {k: [] for k in fns}
+    for r in range(repeat):
+        for k, fn in fns.items():
+            if r % every.get(k, 1):
+                continue
+            t0 = time.perf_counter()
+            fn()
+            ts[k].append(time.perf_counter() - t0)
+    return {k: (min(v), float(np.median(v))) for k, v in ts.items()}
 
 
 def main():
@@ -99,25 +107,25 @@ def main():
     phi = g.from_interior(rng.random((n, n, n)))
     cells = n**3
     p = PARAMS
-    results = {}
-
-    out_nb = g.zeros()
-    src = np.zeros((1, 1, 1))
-    results["numba"] = best_time(lambda: allen_cahn_step(phi, out_nb, p["L"], p["kappa"], p["W"], p["a"], p["b"],
-                                                         p["inv_dx2"], p["dt"], src, False, 1, n + 1), args.repeat)
-    out_np = g.zeros()
-    results["numpy"] = best_time(lambda: numpy_step(phi, out_np, **p), max(3, args.repeat // 4))
+    out_nb, out_np, src = g.zeros(), g.zeros(), np.zeros((1, 1, 1))
+    fns = {
+        "numba": lambda: allen_cahn_step(phi, out_nb, p["L"], p["kappa"], p["W"], p["a"], p["b"],
+                                         p["inv_dx2"], p["dt"], src, False, 1, n + 1),
+        "numpy": lambda: numpy_step(phi, out_np, **p),
+    }
     tmp = Path(tempfile.mkdtemp(prefix="mesosteel-bench-"))
     so, how = build_c(tmp)
     if so is not None:
         out_c = g.zeros()
-        results["c"] = best_time(lambda: so.ac_step(phi.ctypes.data, out_c.ctypes.data, n, n, n, p["L"], p["kappa"],
-                                                    p["W"], p["a"], p["b"], p["inv_dx2"], p["dt"]), args.repeat)
+        fns["c"] = lambda: so.ac_step(phi.ctypes.data, out_c.ctypes.data, n, n, n, p["L"], p["kappa"],
+                                      p["W"], p["a"], p["b"], p["inv_dx2"], p["dt"])
+    results = interleaved_times(fns, args.repeat, every={"numpy": 4})
+    if so is not None:
         assert np.allclose(out_c[1:-1, 1:-1, 1:-1], out_nb[1:-1, 1:-1, 1:-1], rtol=1e-14, atol=1e-14)
     assert np.allclose(out_np[1:-1, 1:-1, 1:-1], out_nb[1:-1, 1:-1, 1:-1], rtol=1e-14, atol=1e-14)
     shutil.rmtree(tmp, ignore_errors=True)
 
-    print(f"Allen-Cahn step, {n}^3 float64 cells, {args.threads} threads, {platform.processor() or platform.machine()}, "
+    print(f"Allen-Cahn step (kernels timed interleaved), {n}^3 float64 cells, {args.threads} threads, {platform.processor() or platform.machine()}, "
           f"numba {numba.__version__}, numpy {np.__version__}" + (f", C: {how}" if so else ""))
     print(f"{'kernel':<8} {'best [ms]':>10} {'median [ms]':>12} {'cell-updates/s (median)':>24}")
     for k, (best, med) in results.items():
