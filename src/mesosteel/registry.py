@@ -13,6 +13,8 @@ MODELS: dict[str, str] = {
     "cahn_hilliard": "mesosteel.pf.cahn_hilliard:CahnHilliard",
     "martensite": "mesosteel.pf.martensite:Martensite",
     "sph": "mesosteel.sph.model:SPH",
+    "solidification": "mesosteel.pf.solidification:Solidification",
+    "bainite": "mesosteel.pf.bainite:Bainite",
 }
 
 
