@@ -213,3 +213,178 @@ def time_step_limits(h, c, phimax, acc, rho, ftype, kind, cv, conductivity, alph
         if a > 0.0:
             dt2 = min(dt2, np.sqrt(h / a))
     return dt1, dt2, dt3
+
+
+# --------------------------------------------------------------------------------------
+# physical viscosity: the full viscous stress tensor (Eqs 4.11, 4.14, 4.15, 4.17, B.8)
+
+
+@nb.njit(cache=True, parallel=True)
+def velocity_gradient(pos, vel, mass, rho, kind, offsets, idx, length, periodic, kcode, h, dim, grad):
+    """Velocity gradient tensor ``grad[i, a, b]`` = ∂v^b/∂x^a at fluid and fixed particles
+    [1/s], the tensor form of Eq. 4.20 normalised by ρ_i:
+    (∇v)_i = (1/ρ_i) Σ_j m_j ∇_i W_ij ⊗ (v_j − v_i). Virtual neighbours are skipped.
+
+    ρ_i in place of the printed ρ_ij makes the viscous heating (1/ρ_i) σ_i:(∇v)_i the exact
+    counterpart of the symmetric momentum term of :func:`viscous_rates`, so that
+    Σ m (v²/2 + U) is conserved pair by pair."""
+    for i in nb.prange(pos.shape[0]):
+        for a in range(3):
+            for b in range(3):
+                grad[i, a, b] = 0.0
+        if kind[i] == 2:
+            continue
+        for k in range(offsets[i], offsets[i + 1]):
+            j = idx[k]
+            if kind[j] == 2:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if r == 0.0:
+                continue
+            f = mass[j] * kernel_dwdr(kcode, r, h, dim) / r
+            g0 = f * dx
+            g1 = f * dy
+            g2 = f * dz
+            for b in range(3):
+                dv = vel[j, b] - vel[i, b]
+                grad[i, 0, b] += g0 * dv
+                grad[i, 1, b] += g1 * dv
+                grad[i, 2, b] += g2 * dv
+        inv = 1.0 / rho[i]
+        for a in range(3):
+            for b in range(3):
+                grad[i, a, b] *= inv
+
+
+@nb.njit(cache=True, parallel=True)
+def viscous_stress(grad, ftype, kind, viscosity, bulk_viscosity, dim, sigma, phi):
+    """Viscous stress σ_i = η[(∇v) + (∇v)ᵀ] + (ζ − 2η/d)(∇·v) I (Eq. 4.15) [Pa] and the
+    dissipation φ_i = σ_i:(∇v)_i = 2η (∇v)‾:(∇v)‾ + ζ(∇·v)² (Eqs 4.17, 4.18) [W/m^3], which
+    is a sum of squares (never negative) for η, ζ ≥ 0. ``viscosity`` and ``bulk_viscosity``
+    are η and ζ per fluid type [Pa s]."""
+    for i in nb.prange(grad.shape[0]):
+        for a in range(3):
+            for b in range(3):
+                sigma[i, a, b] = 0.0
+        phi[i] = 0.0
+        if kind[i] == 2:
+            continue
+        eta = viscosity[ftype[i]]
+        zeta = bulk_viscosity[ftype[i]]
+        div = grad[i, 0, 0] + grad[i, 1, 1] + grad[i, 2, 2]
+        lam = (zeta - 2.0 * eta / dim) * div
+        s = 0.0
+        for a in range(3):
+            for b in range(3):
+                sab = eta * (grad[i, a, b] + grad[i, b, a])
+                if a == b:
+                    sab += lam
+                sigma[i, a, b] = sab
+                s += sab * grad[i, a, b]
+        phi[i] = s
+
+
+@nb.njit(cache=True, parallel=True)
+def viscous_rates(pos, mass, rho, kind, sigma, phi, offsets, idx, length, periodic, kcode, h, dim, acc, dudt):
+    """Add the viscous parts of the momentum and energy equations in place, for fluid
+    particles (kind 0):
+
+    - momentum, Eqs 4.11, 4.14 in the symmetric form of Eq. B.8 applied to the stress:
+      dv_i/dt += Σ_j m_j (σ_i/ρ_i² + σ_j/ρ_j²)·∇_i W_ij (antisymmetric in i, j: momentum is
+      conserved to round-off);
+    - internal energy, Eq. 4.13 with the viscous heating of Eq. 4.17: dU_i/dt += φ_i/ρ_i.
+    Fixed particles (kind 1) take part with their (zero) velocity: a no-slip wall."""
+    for i in nb.prange(pos.shape[0]):
+        if kind[i] != 0:
+            continue
+        ri2 = 1.0 / (rho[i] * rho[i])
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        for k in range(offsets[i], offsets[i + 1]):
+            j = idx[k]
+            if kind[j] == 2:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if r == 0.0:
+                continue
+            f = mass[j] * kernel_dwdr(kcode, r, h, dim) / r
+            gx = f * dx
+            gy = f * dy
+            gz = f * dz
+            rj2 = 1.0 / (rho[j] * rho[j])
+            s00 = sigma[i, 0, 0] * ri2 + sigma[j, 0, 0] * rj2
+            s01 = sigma[i, 0, 1] * ri2 + sigma[j, 0, 1] * rj2
+            s02 = sigma[i, 0, 2] * ri2 + sigma[j, 0, 2] * rj2
+            s11 = sigma[i, 1, 1] * ri2 + sigma[j, 1, 1] * rj2
+            s12 = sigma[i, 1, 2] * ri2 + sigma[j, 1, 2] * rj2
+            s22 = sigma[i, 2, 2] * ri2 + sigma[j, 2, 2] * rj2
+            ax += s00 * gx + s01 * gy + s02 * gz
+            ay += s01 * gx + s11 * gy + s12 * gz
+            az += s02 * gx + s12 * gy + s22 * gz
+        acc[i, 0] += ax
+        acc[i, 1] += ay
+        acc[i, 2] += az
+        dudt[i] += phi[i] / rho[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def entropy_rate(pos, mass, rho, T, phi, ftype, kind, offsets, idx, length, periodic, kcode, h, dim,
+                 conductivity, dsdt):
+    """Entropy equation, Eq. 4.12: T_i ρ_i dS_i/dt = φ_i + (heat conduction), into ``dsdt``
+    [J/(kg K s)], with the conduction term in the same pair form as the energy equation
+    (Eq. 4.76). Summed with the masses, the conduction part is
+    Σ_pairs m_i m_j K_ij (T_i − T_j)² / (T_i T_j) (−r·∇W)/(ρ_iρ_j(r² + 0.01h²)) ≥ 0 and the
+    viscous part Σ m φ/(ρT) ≥ 0: total entropy never decreases. Particles with T ≤ 0 get 0."""
+    eta2 = 0.01 * h * h
+    for i in nb.prange(pos.shape[0]):
+        dsdt[i] = 0.0
+        if kind[i] == 2 or T[i] <= 0.0:
+            continue
+        q = phi[i] / rho[i]
+        ki = conductivity[ftype[i]]
+        if ki > 0.0:
+            for k in range(offsets[i], offsets[i + 1]):
+                j = idx[k]
+                if kind[j] == 2:
+                    continue
+                kj = conductivity[ftype[j]]
+                if kj <= 0.0:
+                    continue
+                dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+                dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+                dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+                r2 = dx * dx + dy * dy + dz * dz
+                r = np.sqrt(r2)
+                if r == 0.0:
+                    continue
+                f = kernel_dwdr(kcode, r, h, dim) * r   # r·∇W
+                kij = 4.0 * ki * kj / (ki + kj)
+                q += mass[j] * kij * (T[i] - T[j]) * f / (rho[i] * rho[j] * (r2 + eta2))
+        dsdt[i] = q / T[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def cap_speed(vel, kind, vmax):
+    """§4.3 step 7: scale the velocity of every fluid particle faster than ``vmax`` [m/s]
+    down to ``vmax`` (direction kept). Returns the number of particles capped."""
+    n = vel.shape[0]
+    hit = np.zeros(n, np.int64)
+    v2max = vmax * vmax
+    for i in nb.prange(n):
+        if kind[i] != 0:
+            continue
+        v2 = vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2
+        if v2 > v2max:
+            f = vmax / np.sqrt(v2)
+            vel[i, 0] *= f
+            vel[i, 1] *= f
+            vel[i, 2] *= f
+            hit[i] = 1
+    return hit.sum()

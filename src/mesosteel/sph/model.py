@@ -75,6 +75,9 @@ class SPHSection(StrictModel):
     end_time_s: float | None = Field(
         None, gt=0, description="stop the physics at this time [s]: the last step is shortened to land on it "
         "and later steps leave the state unchanged")
+    max_speed_m_s: float | None = Field(
+        None, gt=0, description="velocity cap of §4.3 step 7 [m/s]: fluid particles faster than this are slowed "
+        "to it (direction kept) after the boundary conditions; none by default. Removes kinetic energy")
     record_every: int = Field(10, ge=1, description="steps between entries of the energy / surge-front series")
     threads: int = Field(
         0, ge=0, description="Numba threads for the particle loops; 0 = all for 5000+ particles, else 1 "
@@ -101,6 +104,9 @@ class FluidConfig(StrictModel):
     conductivity_W_mK: float = Field(0.0, ge=0, description="heat conductivity K [W/(m K)] (Eq. 4.76); 0 = off")
     min_pressure_Pa: float | None = Field(
         None, description="pressure floor [Pa] (e.g. 0 for free-surface water: no tensile attraction); none by default")
+    viscosity_Pa_s: float = Field(
+        0.0, ge=0, description="dynamic (shear) viscosity η [Pa s] of the viscous stress, Eq. 4.15; 0 = inviscid")
+    bulk_viscosity_Pa_s: float = Field(0.0, ge=0, description="bulk viscosity ζ [Pa s] of Eq. 4.15")
 
     @model_validator(mode="after")
     def _tait(self):
@@ -270,6 +276,9 @@ class SPH(Model):
             pmin=np.array([(-np.inf if f.min_pressure_Pa is None else f.min_pressure_Pa) for f in fl] or [-np.inf]),
         )
         assert self.fluids.code.size == nf
+        self.viscosity = np.array([f.viscosity_Pa_s for f in fl] or [0.0])
+        self.bulk_viscosity = np.array([f.bulk_viscosity_Pa_s for f in fl] or [0.0])
+        self.viscous = bool((self.viscosity > 0).any() or (self.bulk_viscosity > 0).any())
 
         # domain ---------------------------------------------------------------------
         dom = case.domain
@@ -396,6 +405,13 @@ class SPH(Model):
         self.drhodt = np.zeros(n)
         self.dvx = np.zeros((n, 3))
         self.phimax = np.zeros(n)
+        self.grad_v = np.zeros((n, 3, 3))
+        self.sigma = np.zeros((n, 3, 3))
+        self.phi = np.zeros(n)
+        self.dsdt = np.zeros(n)
+        self.ds = np.zeros(n)
+        self.entropy_on = self.viscous or bool((self.fluids.conductivity > 0).any())
+        self.n_capped = 0
         self.n_updates = int((self.kind != VIRTUAL).sum())
         self.n_reflections = 0
         self.stopped = False
@@ -456,6 +472,18 @@ class SPH(Model):
                         s.av_alpha, s.av_beta, self.gravity, f.conductivity, self.lj_d, self.lj_r0,
                         s.xsph_epsilon, self.case.virtual.friction,
                         self.acc, self.dudt, self.drhodt, self.dvx, self.phimax)
+        if self.viscous:
+            equations.velocity_gradient(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices, self.length,
+                                        self.periodic, self.kernel.code, self.h, self.dim, self.grad_v)
+            equations.viscous_stress(self.grad_v, self.ftype_eos, self.kind, self.viscosity, self.bulk_viscosity,
+                                     self.dim, self.sigma, self.phi)
+            equations.viscous_rates(pos, self.mass, rho, self.kind, self.sigma, self.phi, nl.offsets, nl.indices,
+                                    self.length, self.periodic, self.kernel.code, self.h, self.dim, self.acc,
+                                    self.dudt)
+        if self.entropy_on:
+            equations.entropy_rate(pos, self.mass, rho, self.T, self.phi, self.ftype_eos, self.kind, nl.offsets,
+                                   nl.indices, self.length, self.periodic, self.kernel.code, self.h, self.dim,
+                                   f.conductivity, self.dsdt)
         if not s.energy:
             self.dudt[:] = 0.0
         self.n_pairs = nl.n_pairs
@@ -467,7 +495,16 @@ class SPH(Model):
         # the comparable length is half the support (the others' support is 2h)
         dt1, dt2, dt3 = equations.time_step_limits(0.5 * self.support, self.c, self.phimax, self.acc, self.rho, self.ftype_eos,
                                                    self.kind, f.cv, f.conductivity, s.av_alpha, s.av_beta)
-        return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3)
+        dt4 = np.inf
+        if self.viscous:
+            # viscous diffusion limit Δt ≤ 0.125 h²/ν (Morris, Fox & Zhu 1997, Eq. 19), ν = η/ρ
+            fl = self.kind == FLUID
+            if fl.any():
+                eta = self.viscosity[self.ftype_eos[fl]] + self.bulk_viscosity[self.ftype_eos[fl]]
+                nu = float((eta / self.rho[fl]).max())
+                if nu > 0:
+                    dt4 = 0.125 * (0.5 * self.support) ** 2 / nu
+        return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3, dt4)
 
     def _boundaries(self, pos_new, pos_old, vel):
         if self.reflective.any() or self.segments.shape[0]:
@@ -488,6 +525,8 @@ class SPH(Model):
             old = self.pos.copy()
             new = self.pos + dt * np.where(moving, vh + self.dvx, 0.0)
             self._boundaries(new, old, vh)
+            self._cap(vh)
+            ds0 = self.dsdt.copy() if self.entropy_on else None
             vp = vh + 0.5 * dt * self.acc
             up = uh + 0.5 * dt * self.dudt
             rp = self.rho.copy() if summ else rh + 0.5 * dt * self.drhodt
@@ -496,6 +535,8 @@ class SPH(Model):
             self.vel = np.where(moving, vh + 0.5 * dt * self.acc, 0.0)
             self.u = uh + 0.5 * dt * self.dudt
             self.rho = rp if summ else rh + 0.5 * dt * self.drhodt
+            if self.entropy_on:
+                self.ds += 0.5 * dt * (ds0 + self.dsdt)
         else:
             x0, v0, u0, r0 = self.pos.copy(), self.vel.copy(), self.u.copy(), self.rho.copy()
             xh = x0 + 0.5 * dt * np.where(moving, v0 + self.dvx, 0.0)
@@ -504,17 +545,33 @@ class SPH(Model):
             uh = u0 + 0.5 * dt * self.dudt
             rh = r0.copy() if summ else r0 + 0.5 * dt * self.drhodt
             self._evaluate(xh, vh, uh, rh, summ)
+            if self.entropy_on:
+                self.ds += dt * self.dsdt
             xn = x0 + dt * np.where(moving, vh + self.dvx, 0.0)
             vn = np.where(moving, v0 + dt * self.acc, 0.0)
             self._boundaries(xn, x0, vn)
+            self._cap(vn)
             un = u0 + dt * self.dudt
             rn = r0.copy() if summ else r0 + dt * self.drhodt
             self._evaluate(xn, vn, un, rn, summ)
             self.pos, self.vel, self.u, self.rho = xn, vn, un, rn
+        self._cap(self.vel)
         # EOS at the final state (pressure, sound speed, temperature for output and dt)
         f = self.fluids
         eos.eos_kernel(self.rho, self.u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
                        self.p, self.c, self.T, self.s)
+
+    def _cap(self, vel):
+        """§4.3 step 7, after the boundary conditions (no-op without sph.max_speed_m_s)."""
+        vmax = self.case.sph.max_speed_m_s
+        if vmax is not None:
+            self.n_capped += int(equations.cap_speed(vel, self.kind, vmax))
+
+    def entropy_produced(self) -> float:
+        """Σ m_i ΔS_i [J/K] (per unit length/area in 1D/2D): the entropy produced since the
+        start by viscous dissipation and heat conduction, Eq. 4.12 integrated in time."""
+        real = self.kind != VIRTUAL
+        return float((self.mass[real] * self.ds[real]).sum())
 
     def _threads(self) -> int:
         t = self.case.sph.threads
@@ -617,12 +674,13 @@ class SPH(Model):
                    "internal_energy": "J/kg", "temperature": "K", "entropy": "J/(kg K)", "fluid_type": "1"},
         )
 
-    _STATE = ("pos", "vel", "u", "rho", "mass", "acc", "dudt", "drhodt", "dvx", "phimax", "p", "c", "T", "s")
+    _STATE = ("pos", "vel", "u", "rho", "mass", "acc", "dudt", "drhodt", "dvx", "phimax", "p", "c", "T", "s",
+              "phi", "dsdt", "ds")
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         out = {k: getattr(self, k).copy() for k in self._STATE}
         out["series"] = np.array(self.series, float).reshape(-1, 7)
-        out["scalars"] = np.array([self.dt, float(self.stopped), float(self.n_reflections)])
+        out["scalars"] = np.array([self.dt, float(self.stopped), float(self.n_reflections), float(self.n_capped)])
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -632,8 +690,9 @@ class SPH(Model):
                 raise CaseError(f"checkpoint array {k} has shape {a.shape}, expected {getattr(self, k).shape}")
             setattr(self, k, np.ascontiguousarray(a, dtype=np.float64))
         self.series = [list(r) for r in np.asarray(arrays["series"])]
-        dt, stopped, nref = np.asarray(arrays["scalars"])
-        self.dt, self.stopped, self.n_reflections = float(dt), bool(stopped), int(nref)
+        sc = np.asarray(arrays["scalars"])
+        self.dt, self.stopped, self.n_reflections = float(sc[0]), bool(sc[1]), int(sc[2])
+        self.n_capped = int(sc[3]) if sc.size > 3 else 0
 
     def check(self) -> None:
         """Positions, velocities, internal energies and densities must be finite and the
@@ -658,6 +717,8 @@ class SPH(Model):
         out = dict(e)
         out["dt_s"] = float(self.dt)
         out["max_speed_m_s"] = float(np.sqrt((self.vel**2).sum(1)).max())
+        if self.entropy_on:
+            out["entropy_produced_J_K"] = self.entropy_produced()
         if (self.kind == FLUID).any():
             out["front_m"] = self.front_position()
         return out
@@ -679,6 +740,10 @@ class SPH(Model):
             "energy_drift_rel": (e["total_J"] - self.energy0["total_J"]) / max(abs(self.energy0["total_J"]), 1e-300),
             "reflections": int(self.n_reflections),
         }
+        if self.entropy_on:
+            out["entropy_produced_J_K"] = self.entropy_produced()
+        if self.case.sph.max_speed_m_s is not None:
+            out["speed_caps"] = int(self.n_capped)
         g = float(np.linalg.norm(self.gravity))
         if g > 0:
             out["gravity"] = g
