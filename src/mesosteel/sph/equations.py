@@ -388,3 +388,165 @@ def cap_speed(vel, kind, vmax):
             vel[i, 2] *= f
             hit[i] = 1
     return hit.sum()
+
+
+# --------------------------------------------------------------------------------------
+# multiphase: number density, volume-weighted stress divergence, surface tension
+
+
+@nb.njit(cache=True, parallel=True)
+def number_density(pos, mass, kind, offsets, idx, length, periodic, kcode, h, dim, rho):
+    """Multiphase density ρ_i = m_i Σ_j W_ij (self term included; Hu & Adams 2006, J. Comput.
+    Phys. 213, 844, Eq. 6): the number density does not jump at an interface between
+    fluids of different density, so neither does the particle volume V_i = m_i/ρ_i.
+    Virtual particles keep theirs."""
+    w0 = kernel_w(kcode, 0.0, h, dim)
+    for i in nb.prange(pos.shape[0]):
+        if kind[i] == 2:
+            continue
+        s = w0
+        for k in range(offsets[i], offsets[i + 1]):
+            j = idx[k]
+            if kind[j] == 2:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+            s += kernel_w(kcode, np.sqrt(dx * dx + dy * dy + dz * dz), h, dim)
+        rho[i] = mass[i] * s
+
+
+@nb.njit(cache=True, parallel=True)
+def velocity_gradient_volume(pos, vel, mass, rho, kind, offsets, idx, length, periodic, kcode, h, dim, grad):
+    """Velocity gradient for the multiphase (volume) form [1/s]:
+    (∇v)_i = V_i Σ_j ∇_i W_ij ⊗ (v_j − v_i), V_i = m_i/ρ_i, the counterpart of
+    :func:`volume_stress_rates` that keeps Σ m (v²/2 + U) conserved pair by pair (for equal
+    masses it is :func:`velocity_gradient`)."""
+    for i in nb.prange(pos.shape[0]):
+        for a in range(3):
+            for b in range(3):
+                grad[i, a, b] = 0.0
+        if kind[i] == 2:
+            continue
+        vi = mass[i] / rho[i]
+        for k in range(offsets[i], offsets[i + 1]):
+            j = idx[k]
+            if kind[j] == 2:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if r == 0.0:
+                continue
+            f = vi * kernel_dwdr(kcode, r, h, dim) / r
+            for b in range(3):
+                dv = vel[j, b] - vel[i, b]
+                grad[i, 0, b] += f * dx * dv
+                grad[i, 1, b] += f * dy * dv
+                grad[i, 2, b] += f * dz * dv
+
+
+@nb.njit(cache=True, parallel=True)
+def colour_gradient(pos, mass, rho, ftype, kind, colour_type, offsets, idx, length, periodic, kcode, h, dim,
+                    gradc):
+    """Gradient of the colour function c (1 on fluid type ``colour_type``, 0 on the other
+    fluids) [1/m]: (∇c)_i = Σ_j V_j (c_j − c_i) ∇_i W_ij over fluid neighbours (fixed and
+    virtual particles are skipped, so a wall is not an interface)."""
+    for i in nb.prange(pos.shape[0]):
+        gradc[i, 0] = 0.0
+        gradc[i, 1] = 0.0
+        gradc[i, 2] = 0.0
+        if kind[i] != 0:
+            continue
+        ci = 1.0 if ftype[i] == colour_type else 0.0
+        for k in range(offsets[i], offsets[i + 1]):
+            j = idx[k]
+            if kind[j] != 0:
+                continue
+            cj = 1.0 if ftype[j] == colour_type else 0.0
+            if cj == ci:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if r == 0.0:
+                continue
+            f = mass[j] / rho[j] * (cj - ci) * kernel_dwdr(kcode, r, h, dim) / r
+            gradc[i, 0] += f * dx
+            gradc[i, 1] += f * dy
+            gradc[i, 2] += f * dz
+
+
+@nb.njit(cache=True, parallel=True)
+def add_surface_stress(gradc, kind, sigma_N_m, dim, sigma):
+    """Add the capillary stress of Hu & Adams (2006, Eq. 16), Π_i = α |∇c| (I/d − n⊗n)
+    with n = ∇c/|∇c| and α the surface tension [N/m], to the stress ``sigma`` [Pa]. Its
+    divergence is the continuum surface force σκn δ_s (Brackbill, Kothe & Zemach 1992)
+    without computing the curvature κ, and in the pair form it conserves momentum."""
+    for i in nb.prange(gradc.shape[0]):
+        if kind[i] != 0:
+            continue
+        g2 = gradc[i, 0] ** 2 + gradc[i, 1] ** 2 + gradc[i, 2] ** 2
+        if g2 <= 0.0:
+            continue
+        g = np.sqrt(g2)
+        for a in range(3):
+            for b in range(3):
+                t = -gradc[i, a] * gradc[i, b] / g
+                if a == b and a < dim:
+                    t += g / dim
+                sigma[i, a, b] += sigma_N_m * t
+
+
+@nb.njit(cache=True, parallel=True)
+def volume_stress_rates(pos, mass, rho, p, kind, sigma, phi, grad, offsets, idx, length, periodic, kcode, h, dim,
+                        acc, dudt):
+    """Momentum and energy of the multiphase (volume) form, Hu & Adams (2006, Eq. 8) with
+    the full stress S = −P I + σ (Eqs 4.14, 4.15, plus any capillary stress in ``sigma``),
+    added in place for fluid particles:
+
+    dv_i/dt += (1/m_i) Σ_j (V_i² S_i + V_j² S_j)·∇_i W_ij,
+    dU_i/dt += (V_i²/m_i) Σ_j P_i v_ij·∇_i W_ij + φ_i/ρ_i = (−P_i tr(∇v)_i + φ_i)/ρ_i,
+
+    V = m/ρ, ``grad`` from :func:`velocity_gradient_volume`, ``phi`` the viscous
+    dissipation only (the work of a capillary stress in ``sigma`` goes into surface
+    energy, which is not tracked). The pair force is antisymmetric (momentum to
+    round-off) and the pressure and viscous work balance the kinetic energy exactly
+    (for equal masses the momentum term is Eq. 4.25/B.8)."""
+    for i in nb.prange(pos.shape[0]):
+        if kind[i] != 0:
+            continue
+        vi2 = (mass[i] / rho[i]) ** 2
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        for k in range(offsets[i], offsets[i + 1]):
+            j = idx[k]
+            if kind[j] == 2:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if r == 0.0:
+                continue
+            f = kernel_dwdr(kcode, r, h, dim) / r
+            gx = f * dx
+            gy = f * dy
+            gz = f * dz
+            vj2 = (mass[j] / rho[j]) ** 2
+            s00 = vi2 * (sigma[i, 0, 0] - p[i]) + vj2 * (sigma[j, 0, 0] - p[j])
+            s11 = vi2 * (sigma[i, 1, 1] - p[i]) + vj2 * (sigma[j, 1, 1] - p[j])
+            s22 = vi2 * (sigma[i, 2, 2] - p[i]) + vj2 * (sigma[j, 2, 2] - p[j])
+            s01 = vi2 * sigma[i, 0, 1] + vj2 * sigma[j, 0, 1]
+            s02 = vi2 * sigma[i, 0, 2] + vj2 * sigma[j, 0, 2]
+            s12 = vi2 * sigma[i, 1, 2] + vj2 * sigma[j, 1, 2]
+            ax += s00 * gx + s01 * gy + s02 * gz
+            ay += s01 * gx + s11 * gy + s12 * gz
+            az += s02 * gx + s12 * gy + s22 * gz
+        acc[i, 0] += ax / mass[i]
+        acc[i, 1] += ay / mass[i]
+        acc[i, 2] += az / mass[i]
+        dudt[i] += (phi[i] - p[i] * (grad[i, 0, 0] + grad[i, 1, 1] + grad[i, 2, 2])) / rho[i]

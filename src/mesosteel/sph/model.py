@@ -59,8 +59,10 @@ class SPHSection(StrictModel):
     dimension: Literal[1, 2, 3] = Field(description="spatial dimension (1, 2 or 3)")
     kernel: str = Field("cubic_spline", description="smoothing kernel: lucy, cubic_spline, hyperbolic_spline, wendland_c2")
     h_m: float = Field(gt=0, description="smoothing length h [m] (support: h for lucy, 2h for the others)")
-    density: Literal["summation", "continuity"] = Field(
-        "summation", description="density from the summation (Eq. 4.5) or the continuity equation (Eq. 4.21)")
+    density: Literal["summation", "continuity", "number_density"] = Field(
+        "summation", description="density from the summation (Eq. 4.5), the continuity equation (Eq. 4.21) or, "
+        "for several fluids of different density, the number density ρ = m Σ W with the volume-weighted "
+        "stress divergence of Hu & Adams (2006)")
     integrator: Literal["verlet", "predictor_corrector"] = Field(
         "verlet", description="second-order time integrator")
     av_alpha: float = Field(1.0, ge=0, description="artificial viscosity α_Π (Eq. 4.51) [-]")
@@ -156,6 +158,15 @@ class BlockConfig(StrictModel):
     temperature_K: float | None = Field(None, description="initial temperature (U = c_v T) [K]")
     hot_spot: HotSpot | None = Field(None, description="Gaussian temperature excess added to temperature_K")
     hydrostatic: bool = Field(False, description="Tait fluids: density from the hydrostatic pressure below the block top")
+    hydrostatic_top_m: float | None = Field(
+        None, description="height of the free surface for the hydrostatic pressure [m] (default: the block top)")
+    hydrostatic_density_kg_m3: float | None = Field(
+        None, gt=0, description="density of the column above for the hydrostatic pressure [kg/m^3] "
+        "(default: this fluid's rho0; set it to the surrounding fluid's for a bubble)")
+    disc_center_m: list[float] | None = Field(None, description="centre of a disc (sphere in 3D) [m]")
+    disc_radius_m: float | None = Field(None, gt=0, description="radius of the disc [m]")
+    disc: Literal["none", "inside", "outside"] = Field(
+        "none", description="keep only the lattice points inside or outside the disc (bubbles, drops)")
 
 
 class ObstacleConfig(StrictModel):
@@ -188,6 +199,17 @@ class ReportConfig(StrictModel):
         None, gt=0, description="dam-break column width a [m]: report the surge front as Z = x/a vs T = t sqrt(2g/a)")
     front_wall_m: float | None = Field(
         None, description="x of the wall the column stands against [m] (default: domain lo)")
+    bubble_fluid: str | None = Field(
+        None, description="report the centroid, rise velocity and circularity of this fluid's particles "
+        "(Hysing et al. 2009) in the 'bubble' table and summary()")
+
+
+class SurfaceTensionConfig(StrictModel):
+    """The ``[surface_tension]`` section: capillary stress of Hu & Adams (2006) on the
+    interface of one fluid with the others."""
+
+    sigma_N_m: float = Field(gt=0, description="surface tension coefficient σ [N/m]")
+    fluid: str = Field(description="the fluid whose colour function c = 1 (the others c = 0)")
 
 
 class SPHConfig(CaseBase):
@@ -200,6 +222,7 @@ class SPHConfig(CaseBase):
     obstacle: list[ObstacleConfig] = Field(default_factory=list, description="2D wall segments")
     virtual: VirtualConfig = Field(default_factory=VirtualConfig)
     gravity: GravityConfig | None = None
+    surface_tension: SurfaceTensionConfig | None = None
     report: ReportConfig = Field(default_factory=ReportConfig)
 
 
@@ -311,6 +334,14 @@ class SPH(Model):
             sp = blk.spacing_m if isinstance(blk.spacing_m, list) else [blk.spacing_m] * d
             sp = _vec(sp, d, f"{key}.spacing_m")
             pts = _lattice(lo, hi, sp, d, key)
+            if blk.disc != "none":
+                if blk.disc_center_m is None or blk.disc_radius_m is None:
+                    raise CaseError(f"{key}.disc = {blk.disc!r} needs disc_center_m and disc_radius_m")
+                c0 = _vec(blk.disc_center_m, d, f"{key}.disc_center_m")
+                inside = ((pts - c0) ** 2).sum(1) < blk.disc_radius_m**2
+                pts = pts[inside if blk.disc == "inside" else ~inside]
+                if pts.shape[0] == 0:
+                    raise CaseError(f"{key}: no lattice point {blk.disc} the disc; check disc_center_m/disc_radius_m")
             n = pts.shape[0]
             kind = {"fluid": FLUID, "fixed": FIXED, "virtual": VIRTUAL}[blk.kind]
             if kind == FLUID:
@@ -334,8 +365,10 @@ class SPH(Model):
                     if f.eos != "tait" or case.gravity is None:
                         raise CaseError(f"{key}.hydrostatic = true needs a tait fluid and a [gravity] section")
                     gax = d - 1
-                    depth = np.abs(hi[gax] - pts[:, gax])
-                    ph = f.rho0_kg_m3 * abs(self.gravity[gax]) * depth + f.chi_Pa
+                    top = blk.hydrostatic_top_m if blk.hydrostatic_top_m is not None else hi[gax]
+                    rcol = blk.hydrostatic_density_kg_m3 or f.rho0_kg_m3
+                    depth = np.abs(top - pts[:, gax])
+                    ph = rcol * abs(self.gravity[gax]) * depth + f.chi_Pa
                     rho = eos.tait_density(ph, f.rho0_kg_m3, f.stiffness_Pa(), f.chi_Pa, f.gamma)
                 if blk.internal_energy_J_kg is not None:
                     u[:] = blk.internal_energy_J_kg
@@ -410,6 +443,24 @@ class SPH(Model):
         self.phi = np.zeros(n)
         self.dsdt = np.zeros(n)
         self.ds = np.zeros(n)
+        self.multiphase = s.density == "number_density"
+        self.pzero = np.zeros(n)
+        self.gradc = np.zeros((n, 3))
+        st = case.surface_tension
+        self.colour_type = -1
+        if st is not None:
+            if st.fluid not in names:
+                raise CaseError(f"surface_tension.fluid = {st.fluid!r}: no such fluid; use one of {names}")
+            if not self.multiphase:
+                raise CaseError("surface_tension needs sph.density = \"number_density\" (the multiphase form)")
+            self.colour_type = names.index(st.fluid)
+        self.bubble_type = -1
+        if case.report.bubble_fluid is not None:
+            if case.report.bubble_fluid not in names:
+                raise CaseError(f"report.bubble_fluid = {case.report.bubble_fluid!r}: no such fluid; use one of {names}")
+            self.bubble_type = names.index(case.report.bubble_fluid)
+        self.bubble_series: list[list[float]] = []
+        self._perimeter0 = None
         self.entropy_on = self.viscous or bool((self.fluids.conductivity > 0).any())
         self.n_capped = 0
         self.n_updates = int((self.kind != VIRTUAL).sum())
@@ -455,7 +506,11 @@ class SPH(Model):
         ``self.rho`` (summation), ``p, c, T, s, acc, dudt, drhodt, dvx, phimax``."""
         s = self.case.sph
         nl = self._neighbours(pos)
-        if summation:
+        self._nl = nl
+        if self.multiphase:
+            equations.number_density(pos, self.mass, self.kind, nl.offsets, nl.indices, self.length,
+                                     self.periodic, self.kernel.code, self.h, self.dim, rho)
+        elif summation:
             equations.summation_density(pos, self.mass, self.kind, nl.offsets, nl.indices, self.length,
                                         self.periodic, self.kernel.code, self.h, self.dim, rho)
         f = self.fluids
@@ -467,12 +522,27 @@ class SPH(Model):
             equations.xsph_velocity(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices, self.length,
                                     self.periodic, self.kernel.code, self.h, self.dim, s.xsph_epsilon,
                                     self.case.virtual.friction, vcont)
-        equations.rates(pos, vel, vcont, self.mass, rho, self.p, self.c, self.T, self.ftype_eos, self.kind,
+        equations.rates(pos, vel, vcont, self.mass, rho, self.pzero if self.multiphase else self.p, self.c, self.T, self.ftype_eos, self.kind,
                         nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code, self.h, self.dim,
                         s.av_alpha, s.av_beta, self.gravity, f.conductivity, self.lj_d, self.lj_r0,
                         s.xsph_epsilon, self.case.virtual.friction,
                         self.acc, self.dudt, self.drhodt, self.dvx, self.phimax)
-        if self.viscous:
+        if self.multiphase:
+            equations.velocity_gradient_volume(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices,
+                                               self.length, self.periodic, self.kernel.code, self.h, self.dim,
+                                               self.grad_v)
+            equations.viscous_stress(self.grad_v, self.ftype_eos, self.kind, self.viscosity, self.bulk_viscosity,
+                                     self.dim, self.sigma, self.phi)
+            if self.colour_type >= 0:
+                equations.colour_gradient(pos, self.mass, rho, self.ftype_eos, self.kind, self.colour_type,
+                                          nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code,
+                                          self.h, self.dim, self.gradc)
+                equations.add_surface_stress(self.gradc, self.kind, self.case.surface_tension.sigma_N_m, self.dim,
+                                             self.sigma)
+            equations.volume_stress_rates(pos, self.mass, rho, self.p, self.kind, self.sigma, self.phi, self.grad_v,
+                                          nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code,
+                                          self.h, self.dim, self.acc, self.dudt)
+        elif self.viscous:
             equations.velocity_gradient(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices, self.length,
                                         self.periodic, self.kernel.code, self.h, self.dim, self.grad_v)
             equations.viscous_stress(self.grad_v, self.ftype_eos, self.kind, self.viscosity, self.bulk_viscosity,
@@ -504,7 +574,14 @@ class SPH(Model):
                 nu = float((eta / self.rho[fl]).max())
                 if nu > 0:
                     dt4 = 0.125 * (0.5 * self.support) ** 2 / nu
-        return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3, dt4)
+        dt5 = np.inf
+        st = self.case.surface_tension
+        if st is not None:
+            # capillary wave limit Δt ≤ 0.25 sqrt(ρ h³/(2π σ)) (Brackbill, Kothe & Zemach 1992; Morris 2000)
+            fl = self.kind == FLUID
+            rmin = float(self.rho[fl].min()) if fl.any() else 1.0
+            dt5 = 0.25 * np.sqrt(rmin * (0.5 * self.support) ** 3 / (2 * np.pi * st.sigma_N_m))
+        return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3, dt4, dt5)
 
     def _boundaries(self, pos_new, pos_old, vel):
         if self.reflective.any() or self.segments.shape[0]:
@@ -516,7 +593,7 @@ class SPH(Model):
 
     def _step(self, dt):
         s = self.case.sph
-        summ = s.density == "summation"
+        summ = s.density in ("summation", "number_density")
         moving = (self.kind == FLUID)[:, None]
         if s.integrator == "verlet":
             vh = self.vel + 0.5 * dt * self.acc
@@ -651,7 +728,39 @@ class SPH(Model):
         real = self.kind != VIRTUAL
         return (self.mass[real, None] * self.vel[real]).sum(0)[: self.dim]
 
+    def bubble_stats(self) -> dict[str, float]:
+        """Benchmark quantities of Hysing et al. (2009) for the ``report.bubble_fluid``
+        particles, with particle volumes V = m/ρ: area A = Σ V, centroid Σ V x / A [m],
+        rise velocity Σ V v_y / A [m/s] and circularity 2√(πA)/P, the perimeter of the
+        circle of equal area over the perimeter P = Σ_i V_i |∇c_i| (the integral of the
+        colour gradient over all fluid particles). The SPH estimate of P carries the lattice
+        error of the kernel gradient (a few %), so the circularity is divided by its value
+        at t = 0, when the bubble is a circle (circularity 1 by construction)."""
+        b = (self.kind == FLUID) & (self.ftype == self.bubble_type)
+        vol = self.mass / self.rho
+        area = float(vol[b].sum())
+        up = self.dim - 1
+        xc = float((vol[b] * self.pos[b, 0]).sum() / area)
+        yc = float((vol[b] * self.pos[b, up]).sum() / area)
+        vy = float((vol[b] * self.vel[b, up]).sum() / area)
+        nl = self._nl
+        gradc = np.zeros((self.pos.shape[0], 3))
+        equations.colour_gradient(self.pos, self.mass, self.rho, self.ftype_eos, self.kind, self.bubble_type,
+                                  nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code, self.h,
+                                  self.dim, gradc)
+        fl = self.kind == FLUID
+        per = float((vol[fl] * np.sqrt((gradc[fl] ** 2).sum(1))).sum())
+        raw = 2.0 * np.sqrt(np.pi * area) / per if per > 0 else float("nan")
+        if self._perimeter0 is None:
+            self._perimeter0 = raw
+        return {"area_m2": area, "x_m": xc, "y_m": yc, "rise_velocity_m_s": vy,
+                "circularity": raw / self._perimeter0, "circularity_raw": raw}
+
     def _record(self):
+        if self.bubble_type >= 0:
+            b = self.bubble_stats()
+            self.bubble_series.append([self.step, self.time, b["x_m"], b["y_m"], b["rise_velocity_m_s"],
+                                       b["circularity"], b["area_m2"]])
         e = self.energies()
         self.series.append([self.step, self.time, self.front_position(), e["kinetic_J"], e["internal_J"],
                             e["potential_J"], e["total_J"]])
@@ -680,6 +789,8 @@ class SPH(Model):
     def state_arrays(self) -> dict[str, np.ndarray]:
         out = {k: getattr(self, k).copy() for k in self._STATE}
         out["series"] = np.array(self.series, float).reshape(-1, 7)
+        out["bubble_series"] = np.array(self.bubble_series, float).reshape(-1, 7)
+        out["bubble_scalars"] = np.array([np.nan if self._perimeter0 is None else self._perimeter0])
         out["scalars"] = np.array([self.dt, float(self.stopped), float(self.n_reflections), float(self.n_capped)])
         return out
 
@@ -690,6 +801,10 @@ class SPH(Model):
                 raise CaseError(f"checkpoint array {k} has shape {a.shape}, expected {getattr(self, k).shape}")
             setattr(self, k, np.ascontiguousarray(a, dtype=np.float64))
         self.series = [list(r) for r in np.asarray(arrays["series"])]
+        if "bubble_series" in arrays:
+            self.bubble_series = [list(r) for r in np.asarray(arrays["bubble_series"])]
+            p0 = float(np.asarray(arrays["bubble_scalars"])[0])
+            self._perimeter0 = None if np.isnan(p0) else p0
         sc = np.asarray(arrays["scalars"])
         self.dt, self.stopped, self.n_reflections = float(sc[0]), bool(sc[1]), int(sc[2])
         self.n_capped = int(sc[3]) if sc.size > 3 else 0
@@ -742,6 +857,21 @@ class SPH(Model):
         }
         if self.entropy_on:
             out["entropy_produced_J_K"] = self.entropy_produced()
+        if self.bubble_type >= 0 and self.bubble_series:
+            bs = np.array(self.bubble_series)
+            kv = int(np.argmax(bs[:, 4]))
+            kc = int(np.argmin(bs[:, 5]))
+            pick = np.unique(np.linspace(0, len(bs) - 1, min(len(bs), 31)).astype(int))
+            out["bubble"] = {
+                "final_centroid_y_m": float(bs[-1, 3]),
+                "max_rise_velocity_m_s": float(bs[kv, 4]), "t_max_rise_velocity_s": float(bs[kv, 1]),
+                "min_circularity": float(bs[kc, 5]), "t_min_circularity_s": float(bs[kc, 1]),
+                "area_change_rel": float(bs[-1, 6] / bs[0, 6] - 1.0),
+                "t_s": [float(bs[i, 1]) for i in pick],
+                "centroid_y_m": [float(bs[i, 3]) for i in pick],
+                "rise_velocity_m_s": [float(bs[i, 4]) for i in pick],
+                "circularity": [float(bs[i, 5]) for i in pick],
+            }
         if self.case.sph.max_speed_m_s is not None:
             out["speed_caps"] = int(self.n_capped)
         g = float(np.linalg.norm(self.gravity))
@@ -767,4 +897,11 @@ class SPH(Model):
         cols = ["step", "time_s", "front_m", "kinetic_J", "internal_J", "potential_J", "total_J"]
         out = {c: ser[:, k] for k, c in enumerate(cols)}
         out["step"] = ser[:, 0].astype(np.int64)
-        return {"series": out}
+        tabs = {"series": out}
+        if self.bubble_type >= 0:
+            bs = np.array(self.bubble_series, float).reshape(-1, 7)
+            cols = ["step", "time_s", "centroid_x_m", "centroid_y_m", "rise_velocity_m_s", "circularity", "area_m2"]
+            tb = {c: bs[:, k] for k, c in enumerate(cols)}
+            tb["step"] = bs[:, 0].astype(np.int64)
+            tabs["bubble"] = tb
+        return tabs
