@@ -11,7 +11,8 @@ Default: cases/sph_dambreak_square.toml (19,600 fluid + 3,400 wall particles); p
 particle-steps/s (fluid + fixed particles per step). The first steps (compilation, cache
 load) are excluded.
 
-``--pysph PYTHON``: PySPH's own example ``pysph.examples.dam_break_2d`` (WCSPH, PEC
+``--pysph PYTHON``: PySPH's own example ``pysph.examples.dam_break_2d`` (its module-level
+dx, h, m set to the requested spacing; WCSPH, PEC
 integrator: two force evaluations per step, Wendland C2 = PySPH's ``WendlandQuintic`` in
 2D, h = 1.3 Δx, 1 x 2 m column in a 4 x 4 m tank, four wall layers) at Δx = 0.01 m
 (20,000 fluid particles), run by the given interpreter with OpenMP, and the same geometry
@@ -98,7 +99,11 @@ def pysph_geometry_case(dx: float, integrator: str, threads: int) -> dict:
 def run_pysph(python: str, dx: float, steps: int, threads: int) -> float:
     """Wall time of ``steps`` PySPH steps [s] (start-up removed by difference)."""
     env = dict(os.environ, OMP_WAIT_POLICY="PASSIVE", OMP_NUM_THREADS=str(threads))
-    cmd = [python, "-m", "pysph.examples.dam_break_2d", "--dx", str(dx), "--openmp", "--disable-output",
+    # the example builds its particles with module-level dx, h and m (for its default
+    # dx = 0.03); set them to the requested spacing, or the masses are 9x too large at 0.01
+    code = ("import sys; import pysph.examples.dam_break_2d as db; dx = float(sys.argv[1]); db.dx = dx; "
+            "db.h = db.hdx * dx; db.m = dx * dx * db.ro; db.DamBreak2D().run(sys.argv[2:])")
+    cmd = [python, "-c", code, str(dx), "--dx", str(dx), "--openmp", "--disable-output",
            "--pfreq", "1000000", "-q", "-d", "/tmp/pysph_dambreak_out"]
     walls = []
     for k in (5, 5, 5 + steps):   # the first run compiles (cached afterwards)
@@ -126,9 +131,9 @@ def versus_pysph(args):
     except (OSError, subprocess.CalledProcessError) as exc:
         print(f"PySPH did not run ({exc}); install it as the docstring says")
         return
-    rate = 20000 * args.steps / wall
-    print(f"PySPH wcsph (PEC, 2 evaluations/step): 20000 fluid, {rate:.3e} fluid particle-steps/s, "
-          f"{20000 / rate * 1e3:.2f} ms/step")
+    rate = 20301 * args.steps / wall   # PySPH's block has 203 x 100 fluid particles
+    print(f"PySPH wcsph (PEC, 2 evaluations/step): 20301 fluid + 4852 wall, {rate:.3e} fluid particle-steps/s, "
+          f"{20301 / rate * 1e3:.2f} ms/step")
     for integ, r in results.items():
         print(f"ratio mesosteel {integ} / PySPH: {r / rate:.2f}")
 
