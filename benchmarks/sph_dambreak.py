@@ -157,7 +157,7 @@ def scaling(args):
         rng = np.random.default_rng(0)
         model.vel[:, :2] = 0.1 * rng.standard_normal((model.vel.shape[0], 2))
         model.advance(2)
-        steps = max(2, int(2e6 // model.n_updates))
+        steps = max(4, int(4e6 // model.n_updates))
         t0 = time.perf_counter()
         model.advance(steps)
         per = (time.perf_counter() - t0) / steps
