@@ -110,11 +110,13 @@ def test_hysing_case_initial_state():
 
 @pytest.mark.slow
 def test_hysing_rising_bubble():
-    """Hysing et al. (2009), test case 1, at 40 x 80 particles (about 3 min on one core):
+    """Hysing et al. (2009), test case 1, at 40 x 80 particles (about 1 min on one core):
     final centroid 1.0813, max rise velocity 0.2417, min circularity 0.9013 (their
-    finest grids). Tolerances: 3 % on the centroid, 10 % on the velocity and 4 % on the
-    circularity, the spread of the 1/40-grid results of the three codes in their paper
-    plus the SPH noise on the rise velocity."""
+    finest grids). Tolerances: 3 % on the centroid, 10 % on the maximum rise velocity (the
+    SPH rise velocity is noisy by ±0.02 m/s, about 8 %) and 4 % on the circularity (the
+    interface is smeared over 2h = 0.075 m = 0.3 R, which resists the thinning of the
+    skirt). They are loose enough for this resolution and tight enough to catch a missing
+    or mis-scaled surface tension or viscosity, which move these figures by far more."""
     m = build(case_dict("sph_bubble_hysing"))
     m.advance(100000)
     s = m.summary()["bubble"]
