@@ -32,8 +32,9 @@ def two_fluids(n=24, ratio=10.0, sigma=None, chi=10.0, nu=0.05, radius=0.25, see
 
 
 def test_number_density_is_continuous_across_the_interface():
-    """ρ = m Σ W: on the initial lattice each fluid's density is its block density to the
-    lattice error of the kernel sum (0.5 % at h = 1.5 Δx), right up to the interface."""
+    """ρ = m Σ W: on the initial lattice each fluid's density is its block density right up
+    to the interface (masses are set from the particles' own number density at t = 0; 1 %
+    allows for nothing else, it is a check that the jump is not smeared as with Eq. 4.5)."""
     m = build(two_fluids())
     for f, rho0 in ((0, 1.0), (1, 10.0)):
         sel = m.ftype == f
@@ -98,14 +99,12 @@ def test_hysing_case_initial_state():
     assert b["area_m2"] == pytest.approx(np.pi * 0.25**2, rel=1e-2)   # 312 lattice cells in the disc
     assert (b["x_m"], b["y_m"]) == pytest.approx((0.5, 0.5), abs=1e-9)
     assert b["circularity"] == 1.0
-    # hydrostatic start: dP/dy = −ρ₁ g = −980 Pa/m in the liquid above the bubble. (The
-    # pressure level itself is offset by b γ (ΣW V − 1) ≈ 600 Pa, the lattice error of the
-    # kernel sum times the Tait stiffness; a uniform offset exerts no force.)
+    # hydrostatic start: dP/dy = −ρ₁ g = −980 Pa/m in the liquid above the bubble (masses
+    # are set from the lattice's number density, so ρ = m Σ W is the hydrostatic density);
+    # 2 %: the Tait pressure is linearised nowhere, the fit is over 1 m of a 2 % density change
     liq = (m.kind == 0) & (m.ftype == 0) & (m.pos[:, 1] > 0.9) & (m.pos[:, 1] < 1.9)
     slope = np.polyfit(m.pos[liq, 1], m.p[liq], 1)[0]
-    # 5 %: the same lattice factor (ΣW V = 1.005 at h = 1.5 Δx) enters the Tait pressure as
-    # (1.005)^γ = 1.036, so the measured slope is ~3.6 % steeper than ρ₁ g
-    assert slope == pytest.approx(-1000 * 0.98, rel=0.05)
+    assert slope == pytest.approx(-1000 * 0.98, rel=0.02)
 
 
 @pytest.mark.slow
@@ -123,3 +122,21 @@ def test_hysing_rising_bubble():
     assert s["final_centroid_y_m"] == pytest.approx(1.0813, rel=0.03)
     assert s["max_rise_velocity_m_s"] == pytest.approx(0.2417, rel=0.10)
     assert s["min_circularity"] == pytest.approx(0.9013, rel=0.04)
+
+
+def test_thesis_rising_bubble_parameters_start_in_equilibrium():
+    """§4.10.2 with one background pressure (see the case file): at the start the bubble's
+    density is near its ρ₀ = 500 (the hydrostatic head 687 Pa at its centre over b_l = 5000 Pa
+    gives 500 (1 + 687/5000)^(1/1.4) = 548 kg/m³), and the pressure is continuous across the
+    interface: the light particles just inside carry the pressure of the dense ones just
+    outside, to 5 % (the rings are 3 mm apart in height, 30 Pa of hydrostatic head, and the
+    two sides sample slightly different depths)."""
+    m = build(case_dict("sph_rising_bubble"))
+    light = (m.kind == 0) & (m.ftype == 1)
+    dense = (m.kind == 0) & (m.ftype == 0)
+    r = np.hypot(m.pos[:, 0] - 0.05, m.pos[:, 1] - 0.03)
+    centre = light & (r < 0.003)
+    assert m.rho[centre].mean() == pytest.approx(548.0, rel=0.03)
+    ring_in = light & (r > 0.012) & (np.abs(m.pos[:, 1] - 0.03) < 0.003)
+    ring_out = dense & (r < 0.018) & (np.abs(m.pos[:, 1] - 0.03) < 0.003)
+    assert m.p[ring_in].mean() == pytest.approx(m.p[ring_out].mean(), rel=0.05)

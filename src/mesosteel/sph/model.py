@@ -428,6 +428,18 @@ class SPH(Model):
         # periodic wrap of the initial lattice
         boundaries.wrap_periodic(self.pos, self.lo, self.length, self.periodic)
 
+        if s.density == "number_density":
+            # masses from the blocks' densities over the particles' own number density, so
+            # that ρ = m Σ W reproduces them at t = 0 (a lattice sums W to (1 + ~0.5 %)/V;
+            # with different Tait γ per fluid that error would otherwise unbalance the
+            # pressures across an interface)
+            nl0 = neighbour_list(self.pos, self.support, self.lo, self.hi, self.periodic)
+            nd = np.zeros(n)
+            equations.number_density(self.pos, np.ones(n), self.kind, nl0.offsets, nl0.indices, self.length,
+                                     self.periodic, self.kernel.code, self.h, self.dim, nd)
+            real = self.kind != VIRTUAL
+            self.mass[real] = self.rho[real] / nd[real]
+
         # derived arrays
         self.p = np.zeros(n)
         self.c = np.zeros(n)
