@@ -59,8 +59,10 @@ class SPHSection(StrictModel):
     dimension: Literal[1, 2, 3] = Field(description="spatial dimension (1, 2 or 3)")
     kernel: str = Field("cubic_spline", description="smoothing kernel: lucy, cubic_spline, hyperbolic_spline, wendland_c2")
     h_m: float = Field(gt=0, description="smoothing length h [m] (support: h for lucy, 2h for the others)")
-    density: Literal["summation", "continuity"] = Field(
-        "summation", description="density from the summation (Eq. 4.5) or the continuity equation (Eq. 4.21)")
+    density: Literal["summation", "continuity", "number_density"] = Field(
+        "summation", description="density from the summation (Eq. 4.5), the continuity equation (Eq. 4.21) or, "
+        "for several fluids of different density, the number density ρ = m Σ W with the volume-weighted "
+        "stress divergence of Hu & Adams (2006)")
     integrator: Literal["verlet", "predictor_corrector"] = Field(
         "verlet", description="second-order time integrator")
     av_alpha: float = Field(1.0, ge=0, description="artificial viscosity α_Π (Eq. 4.51) [-]")
@@ -75,6 +77,9 @@ class SPHSection(StrictModel):
     end_time_s: float | None = Field(
         None, gt=0, description="stop the physics at this time [s]: the last step is shortened to land on it "
         "and later steps leave the state unchanged")
+    max_speed_m_s: float | None = Field(
+        None, gt=0, description="velocity cap of §4.3 step 7 [m/s]: fluid particles faster than this are slowed "
+        "to it (direction kept) after the boundary conditions; none by default. Removes kinetic energy")
     record_every: int = Field(10, ge=1, description="steps between entries of the energy / surge-front series")
     threads: int = Field(
         0, ge=0, description="Numba threads for the particle loops; 0 = all for 5000+ particles, else 1 "
@@ -101,6 +106,9 @@ class FluidConfig(StrictModel):
     conductivity_W_mK: float = Field(0.0, ge=0, description="heat conductivity K [W/(m K)] (Eq. 4.76); 0 = off")
     min_pressure_Pa: float | None = Field(
         None, description="pressure floor [Pa] (e.g. 0 for free-surface water: no tensile attraction); none by default")
+    viscosity_Pa_s: float = Field(
+        0.0, ge=0, description="dynamic (shear) viscosity η [Pa s] of the viscous stress, Eq. 4.15; 0 = inviscid")
+    bulk_viscosity_Pa_s: float = Field(0.0, ge=0, description="bulk viscosity ζ [Pa s] of Eq. 4.15")
 
     @model_validator(mode="after")
     def _tait(self):
@@ -150,6 +158,15 @@ class BlockConfig(StrictModel):
     temperature_K: float | None = Field(None, description="initial temperature (U = c_v T) [K]")
     hot_spot: HotSpot | None = Field(None, description="Gaussian temperature excess added to temperature_K")
     hydrostatic: bool = Field(False, description="Tait fluids: density from the hydrostatic pressure below the block top")
+    hydrostatic_top_m: float | None = Field(
+        None, description="height of the free surface for the hydrostatic pressure [m] (default: the block top)")
+    hydrostatic_density_kg_m3: float | None = Field(
+        None, gt=0, description="density of the column above for the hydrostatic pressure [kg/m^3] "
+        "(default: this fluid's rho0; set it to the surrounding fluid's for a bubble)")
+    disc_center_m: list[float] | None = Field(None, description="centre of a disc (sphere in 3D) [m]")
+    disc_radius_m: float | None = Field(None, gt=0, description="radius of the disc [m]")
+    disc: Literal["none", "inside", "outside"] = Field(
+        "none", description="keep only the lattice points inside or outside the disc (bubbles, drops)")
 
 
 class ObstacleConfig(StrictModel):
@@ -182,6 +199,17 @@ class ReportConfig(StrictModel):
         None, gt=0, description="dam-break column width a [m]: report the surge front as Z = x/a vs T = t sqrt(2g/a)")
     front_wall_m: float | None = Field(
         None, description="x of the wall the column stands against [m] (default: domain lo)")
+    bubble_fluid: str | None = Field(
+        None, description="report the centroid, rise velocity and circularity of this fluid's particles "
+        "(Hysing et al. 2009) in the 'bubble' table and summary()")
+
+
+class SurfaceTensionConfig(StrictModel):
+    """The ``[surface_tension]`` section: capillary stress of Hu & Adams (2006) on the
+    interface of one fluid with the others."""
+
+    sigma_N_m: float = Field(gt=0, description="surface tension coefficient σ [N/m]")
+    fluid: str = Field(description="the fluid whose colour function c = 1 (the others c = 0)")
 
 
 class SPHConfig(CaseBase):
@@ -194,6 +222,7 @@ class SPHConfig(CaseBase):
     obstacle: list[ObstacleConfig] = Field(default_factory=list, description="2D wall segments")
     virtual: VirtualConfig = Field(default_factory=VirtualConfig)
     gravity: GravityConfig | None = None
+    surface_tension: SurfaceTensionConfig | None = None
     report: ReportConfig = Field(default_factory=ReportConfig)
 
 
@@ -270,6 +299,9 @@ class SPH(Model):
             pmin=np.array([(-np.inf if f.min_pressure_Pa is None else f.min_pressure_Pa) for f in fl] or [-np.inf]),
         )
         assert self.fluids.code.size == nf
+        self.viscosity = np.array([f.viscosity_Pa_s for f in fl] or [0.0])
+        self.bulk_viscosity = np.array([f.bulk_viscosity_Pa_s for f in fl] or [0.0])
+        self.viscous = bool((self.viscosity > 0).any() or (self.bulk_viscosity > 0).any())
 
         # domain ---------------------------------------------------------------------
         dom = case.domain
@@ -302,6 +334,14 @@ class SPH(Model):
             sp = blk.spacing_m if isinstance(blk.spacing_m, list) else [blk.spacing_m] * d
             sp = _vec(sp, d, f"{key}.spacing_m")
             pts = _lattice(lo, hi, sp, d, key)
+            if blk.disc != "none":
+                if blk.disc_center_m is None or blk.disc_radius_m is None:
+                    raise CaseError(f"{key}.disc = {blk.disc!r} needs disc_center_m and disc_radius_m")
+                c0 = _vec(blk.disc_center_m, d, f"{key}.disc_center_m")
+                inside = ((pts - c0) ** 2).sum(1) < blk.disc_radius_m**2
+                pts = pts[inside if blk.disc == "inside" else ~inside]
+                if pts.shape[0] == 0:
+                    raise CaseError(f"{key}: no lattice point {blk.disc} the disc; check disc_center_m/disc_radius_m")
             n = pts.shape[0]
             kind = {"fluid": FLUID, "fixed": FIXED, "virtual": VIRTUAL}[blk.kind]
             if kind == FLUID:
@@ -325,8 +365,10 @@ class SPH(Model):
                     if f.eos != "tait" or case.gravity is None:
                         raise CaseError(f"{key}.hydrostatic = true needs a tait fluid and a [gravity] section")
                     gax = d - 1
-                    depth = np.abs(hi[gax] - pts[:, gax])
-                    ph = f.rho0_kg_m3 * abs(self.gravity[gax]) * depth + f.chi_Pa
+                    top = blk.hydrostatic_top_m if blk.hydrostatic_top_m is not None else hi[gax]
+                    rcol = blk.hydrostatic_density_kg_m3 or f.rho0_kg_m3
+                    depth = np.abs(top - pts[:, gax])
+                    ph = rcol * abs(self.gravity[gax]) * depth + f.chi_Pa
                     rho = eos.tait_density(ph, f.rho0_kg_m3, f.stiffness_Pa(), f.chi_Pa, f.gamma)
                 if blk.internal_energy_J_kg is not None:
                     u[:] = blk.internal_energy_J_kg
@@ -386,6 +428,18 @@ class SPH(Model):
         # periodic wrap of the initial lattice
         boundaries.wrap_periodic(self.pos, self.lo, self.length, self.periodic)
 
+        if s.density == "number_density":
+            # masses from the blocks' densities over the particles' own number density, so
+            # that ρ = m Σ W reproduces them at t = 0 (a lattice sums W to (1 + ~0.5 %)/V;
+            # with different Tait γ per fluid that error would otherwise unbalance the
+            # pressures across an interface)
+            nl0 = neighbour_list(self.pos, self.support, self.lo, self.hi, self.periodic)
+            nd = np.zeros(n)
+            equations.number_density(self.pos, np.ones(n), self.kind, nl0.offsets, nl0.indices, self.length,
+                                     self.periodic, self.kernel.code, self.h, self.dim, nd)
+            real = self.kind != VIRTUAL
+            self.mass[real] = self.rho[real] / nd[real]
+
         # derived arrays
         self.p = np.zeros(n)
         self.c = np.zeros(n)
@@ -396,6 +450,31 @@ class SPH(Model):
         self.drhodt = np.zeros(n)
         self.dvx = np.zeros((n, 3))
         self.phimax = np.zeros(n)
+        self.grad_v = np.zeros((n, 3, 3))
+        self.sigma = np.zeros((n, 3, 3))
+        self.phi = np.zeros(n)
+        self.dsdt = np.zeros(n)
+        self.ds = np.zeros(n)
+        self.multiphase = s.density == "number_density"
+        self.pzero = np.zeros(n)
+        self.gradc = np.zeros((n, 3))
+        st = case.surface_tension
+        self.colour_type = -1
+        if st is not None:
+            if st.fluid not in names:
+                raise CaseError(f"surface_tension.fluid = {st.fluid!r}: no such fluid; use one of {names}")
+            if not self.multiphase:
+                raise CaseError("surface_tension needs sph.density = \"number_density\" (the multiphase form)")
+            self.colour_type = names.index(st.fluid)
+        self.bubble_type = -1
+        if case.report.bubble_fluid is not None:
+            if case.report.bubble_fluid not in names:
+                raise CaseError(f"report.bubble_fluid = {case.report.bubble_fluid!r}: no such fluid; use one of {names}")
+            self.bubble_type = names.index(case.report.bubble_fluid)
+        self.bubble_series: list[list[float]] = []
+        self._perimeter0 = None
+        self.entropy_on = self.viscous or bool((self.fluids.conductivity > 0).any())
+        self.n_capped = 0
         self.n_updates = int((self.kind != VIRTUAL).sum())
         self.n_reflections = 0
         self.stopped = False
@@ -439,7 +518,11 @@ class SPH(Model):
         ``self.rho`` (summation), ``p, c, T, s, acc, dudt, drhodt, dvx, phimax``."""
         s = self.case.sph
         nl = self._neighbours(pos)
-        if summation:
+        self._nl = nl
+        if self.multiphase:
+            equations.number_density(pos, self.mass, self.kind, nl.offsets, nl.indices, self.length,
+                                     self.periodic, self.kernel.code, self.h, self.dim, rho)
+        elif summation:
             equations.summation_density(pos, self.mass, self.kind, nl.offsets, nl.indices, self.length,
                                         self.periodic, self.kernel.code, self.h, self.dim, rho)
         f = self.fluids
@@ -451,11 +534,38 @@ class SPH(Model):
             equations.xsph_velocity(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices, self.length,
                                     self.periodic, self.kernel.code, self.h, self.dim, s.xsph_epsilon,
                                     self.case.virtual.friction, vcont)
-        equations.rates(pos, vel, vcont, self.mass, rho, self.p, self.c, self.T, self.ftype_eos, self.kind,
+        equations.rates(pos, vel, vcont, self.mass, rho, self.pzero if self.multiphase else self.p, self.c, self.T, self.ftype_eos, self.kind,
                         nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code, self.h, self.dim,
                         s.av_alpha, s.av_beta, self.gravity, f.conductivity, self.lj_d, self.lj_r0,
                         s.xsph_epsilon, self.case.virtual.friction,
                         self.acc, self.dudt, self.drhodt, self.dvx, self.phimax)
+        if self.multiphase:
+            equations.velocity_gradient_volume(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices,
+                                               self.length, self.periodic, self.kernel.code, self.h, self.dim,
+                                               self.grad_v)
+            equations.viscous_stress(self.grad_v, self.ftype_eos, self.kind, self.viscosity, self.bulk_viscosity,
+                                     self.dim, self.sigma, self.phi)
+            if self.colour_type >= 0:
+                equations.colour_gradient(pos, self.mass, rho, self.ftype_eos, self.kind, self.colour_type,
+                                          nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code,
+                                          self.h, self.dim, self.gradc)
+                equations.add_surface_stress(self.gradc, self.kind, self.case.surface_tension.sigma_N_m, self.dim,
+                                             self.sigma)
+            equations.volume_stress_rates(pos, self.mass, rho, self.p, self.kind, self.sigma, self.phi, self.grad_v,
+                                          nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code,
+                                          self.h, self.dim, self.acc, self.dudt)
+        elif self.viscous:
+            equations.velocity_gradient(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices, self.length,
+                                        self.periodic, self.kernel.code, self.h, self.dim, self.grad_v)
+            equations.viscous_stress(self.grad_v, self.ftype_eos, self.kind, self.viscosity, self.bulk_viscosity,
+                                     self.dim, self.sigma, self.phi)
+            equations.viscous_rates(pos, self.mass, rho, self.kind, self.sigma, self.phi, nl.offsets, nl.indices,
+                                    self.length, self.periodic, self.kernel.code, self.h, self.dim, self.acc,
+                                    self.dudt)
+        if self.entropy_on:
+            equations.entropy_rate(pos, self.mass, rho, self.T, self.phi, self.ftype_eos, self.kind, nl.offsets,
+                                   nl.indices, self.length, self.periodic, self.kernel.code, self.h, self.dim,
+                                   f.conductivity, self.dsdt)
         if not s.energy:
             self.dudt[:] = 0.0
         self.n_pairs = nl.n_pairs
@@ -467,7 +577,23 @@ class SPH(Model):
         # the comparable length is half the support (the others' support is 2h)
         dt1, dt2, dt3 = equations.time_step_limits(0.5 * self.support, self.c, self.phimax, self.acc, self.rho, self.ftype_eos,
                                                    self.kind, f.cv, f.conductivity, s.av_alpha, s.av_beta)
-        return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3)
+        dt4 = np.inf
+        if self.viscous:
+            # viscous diffusion limit Δt ≤ 0.125 h²/ν (Morris, Fox & Zhu 1997, Eq. 19), ν = η/ρ
+            fl = self.kind == FLUID
+            if fl.any():
+                eta = self.viscosity[self.ftype_eos[fl]] + self.bulk_viscosity[self.ftype_eos[fl]]
+                nu = float((eta / self.rho[fl]).max())
+                if nu > 0:
+                    dt4 = 0.125 * (0.5 * self.support) ** 2 / nu
+        dt5 = np.inf
+        st = self.case.surface_tension
+        if st is not None:
+            # capillary wave limit Δt ≤ 0.25 sqrt(ρ h³/(2π σ)) (Brackbill, Kothe & Zemach 1992; Morris 2000)
+            fl = self.kind == FLUID
+            rmin = float(self.rho[fl].min()) if fl.any() else 1.0
+            dt5 = 0.25 * np.sqrt(rmin * (0.5 * self.support) ** 3 / (2 * np.pi * st.sigma_N_m))
+        return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3, dt4, dt5)
 
     def _boundaries(self, pos_new, pos_old, vel):
         if self.reflective.any() or self.segments.shape[0]:
@@ -479,7 +605,7 @@ class SPH(Model):
 
     def _step(self, dt):
         s = self.case.sph
-        summ = s.density == "summation"
+        summ = s.density in ("summation", "number_density")
         moving = (self.kind == FLUID)[:, None]
         if s.integrator == "verlet":
             vh = self.vel + 0.5 * dt * self.acc
@@ -488,6 +614,8 @@ class SPH(Model):
             old = self.pos.copy()
             new = self.pos + dt * np.where(moving, vh + self.dvx, 0.0)
             self._boundaries(new, old, vh)
+            self._cap(vh)
+            ds0 = self.dsdt.copy() if self.entropy_on else None
             vp = vh + 0.5 * dt * self.acc
             up = uh + 0.5 * dt * self.dudt
             rp = self.rho.copy() if summ else rh + 0.5 * dt * self.drhodt
@@ -496,6 +624,8 @@ class SPH(Model):
             self.vel = np.where(moving, vh + 0.5 * dt * self.acc, 0.0)
             self.u = uh + 0.5 * dt * self.dudt
             self.rho = rp if summ else rh + 0.5 * dt * self.drhodt
+            if self.entropy_on:
+                self.ds += 0.5 * dt * (ds0 + self.dsdt)
         else:
             x0, v0, u0, r0 = self.pos.copy(), self.vel.copy(), self.u.copy(), self.rho.copy()
             xh = x0 + 0.5 * dt * np.where(moving, v0 + self.dvx, 0.0)
@@ -504,17 +634,33 @@ class SPH(Model):
             uh = u0 + 0.5 * dt * self.dudt
             rh = r0.copy() if summ else r0 + 0.5 * dt * self.drhodt
             self._evaluate(xh, vh, uh, rh, summ)
+            if self.entropy_on:
+                self.ds += dt * self.dsdt
             xn = x0 + dt * np.where(moving, vh + self.dvx, 0.0)
             vn = np.where(moving, v0 + dt * self.acc, 0.0)
             self._boundaries(xn, x0, vn)
+            self._cap(vn)
             un = u0 + dt * self.dudt
             rn = r0.copy() if summ else r0 + dt * self.drhodt
             self._evaluate(xn, vn, un, rn, summ)
             self.pos, self.vel, self.u, self.rho = xn, vn, un, rn
+        self._cap(self.vel)
         # EOS at the final state (pressure, sound speed, temperature for output and dt)
         f = self.fluids
         eos.eos_kernel(self.rho, self.u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
                        self.p, self.c, self.T, self.s)
+
+    def _cap(self, vel):
+        """§4.3 step 7, after the boundary conditions (no-op without sph.max_speed_m_s)."""
+        vmax = self.case.sph.max_speed_m_s
+        if vmax is not None:
+            self.n_capped += int(equations.cap_speed(vel, self.kind, vmax))
+
+    def entropy_produced(self) -> float:
+        """Σ m_i ΔS_i [J/K] (per unit length/area in 1D/2D): the entropy produced since the
+        start by viscous dissipation and heat conduction, Eq. 4.12 integrated in time."""
+        real = self.kind != VIRTUAL
+        return float((self.mass[real] * self.ds[real]).sum())
 
     def _threads(self) -> int:
         t = self.case.sph.threads
@@ -594,7 +740,39 @@ class SPH(Model):
         real = self.kind != VIRTUAL
         return (self.mass[real, None] * self.vel[real]).sum(0)[: self.dim]
 
+    def bubble_stats(self) -> dict[str, float]:
+        """Benchmark quantities of Hysing et al. (2009) for the ``report.bubble_fluid``
+        particles, with particle volumes V = m/ρ: area A = Σ V, centroid Σ V x / A [m],
+        rise velocity Σ V v_y / A [m/s] and circularity 2√(πA)/P, the perimeter of the
+        circle of equal area over the perimeter P = Σ_i V_i |∇c_i| (the integral of the
+        colour gradient over all fluid particles). The SPH estimate of P carries the lattice
+        error of the kernel gradient (a few %), so the circularity is divided by its value
+        at t = 0, when the bubble is a circle (circularity 1 by construction)."""
+        b = (self.kind == FLUID) & (self.ftype == self.bubble_type)
+        vol = self.mass / self.rho
+        area = float(vol[b].sum())
+        up = self.dim - 1
+        xc = float((vol[b] * self.pos[b, 0]).sum() / area)
+        yc = float((vol[b] * self.pos[b, up]).sum() / area)
+        vy = float((vol[b] * self.vel[b, up]).sum() / area)
+        nl = self._nl
+        gradc = np.zeros((self.pos.shape[0], 3))
+        equations.colour_gradient(self.pos, self.mass, self.rho, self.ftype_eos, self.kind, self.bubble_type,
+                                  nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code, self.h,
+                                  self.dim, gradc)
+        fl = self.kind == FLUID
+        per = float((vol[fl] * np.sqrt((gradc[fl] ** 2).sum(1))).sum())
+        raw = 2.0 * np.sqrt(np.pi * area) / per if per > 0 else float("nan")
+        if self._perimeter0 is None:
+            self._perimeter0 = raw
+        return {"area_m2": area, "x_m": xc, "y_m": yc, "rise_velocity_m_s": vy,
+                "circularity": raw / self._perimeter0, "circularity_raw": raw}
+
     def _record(self):
+        if self.bubble_type >= 0:
+            b = self.bubble_stats()
+            self.bubble_series.append([self.step, self.time, b["x_m"], b["y_m"], b["rise_velocity_m_s"],
+                                       b["circularity"], b["area_m2"]])
         e = self.energies()
         self.series.append([self.step, self.time, self.front_position(), e["kinetic_J"], e["internal_J"],
                             e["potential_J"], e["total_J"]])
@@ -617,12 +795,15 @@ class SPH(Model):
                    "internal_energy": "J/kg", "temperature": "K", "entropy": "J/(kg K)", "fluid_type": "1"},
         )
 
-    _STATE = ("pos", "vel", "u", "rho", "mass", "acc", "dudt", "drhodt", "dvx", "phimax", "p", "c", "T", "s")
+    _STATE = ("pos", "vel", "u", "rho", "mass", "acc", "dudt", "drhodt", "dvx", "phimax", "p", "c", "T", "s",
+              "phi", "dsdt", "ds")
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         out = {k: getattr(self, k).copy() for k in self._STATE}
         out["series"] = np.array(self.series, float).reshape(-1, 7)
-        out["scalars"] = np.array([self.dt, float(self.stopped), float(self.n_reflections)])
+        out["bubble_series"] = np.array(self.bubble_series, float).reshape(-1, 7)
+        out["bubble_scalars"] = np.array([np.nan if self._perimeter0 is None else self._perimeter0])
+        out["scalars"] = np.array([self.dt, float(self.stopped), float(self.n_reflections), float(self.n_capped)])
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -632,8 +813,13 @@ class SPH(Model):
                 raise CaseError(f"checkpoint array {k} has shape {a.shape}, expected {getattr(self, k).shape}")
             setattr(self, k, np.ascontiguousarray(a, dtype=np.float64))
         self.series = [list(r) for r in np.asarray(arrays["series"])]
-        dt, stopped, nref = np.asarray(arrays["scalars"])
-        self.dt, self.stopped, self.n_reflections = float(dt), bool(stopped), int(nref)
+        if "bubble_series" in arrays:
+            self.bubble_series = [list(r) for r in np.asarray(arrays["bubble_series"])]
+            p0 = float(np.asarray(arrays["bubble_scalars"])[0])
+            self._perimeter0 = None if np.isnan(p0) else p0
+        sc = np.asarray(arrays["scalars"])
+        self.dt, self.stopped, self.n_reflections = float(sc[0]), bool(sc[1]), int(sc[2])
+        self.n_capped = int(sc[3]) if sc.size > 3 else 0
 
     def check(self) -> None:
         """Positions, velocities, internal energies and densities must be finite and the
@@ -658,6 +844,8 @@ class SPH(Model):
         out = dict(e)
         out["dt_s"] = float(self.dt)
         out["max_speed_m_s"] = float(np.sqrt((self.vel**2).sum(1)).max())
+        if self.entropy_on:
+            out["entropy_produced_J_K"] = self.entropy_produced()
         if (self.kind == FLUID).any():
             out["front_m"] = self.front_position()
         return out
@@ -679,6 +867,25 @@ class SPH(Model):
             "energy_drift_rel": (e["total_J"] - self.energy0["total_J"]) / max(abs(self.energy0["total_J"]), 1e-300),
             "reflections": int(self.n_reflections),
         }
+        if self.entropy_on:
+            out["entropy_produced_J_K"] = self.entropy_produced()
+        if self.bubble_type >= 0 and self.bubble_series:
+            bs = np.array(self.bubble_series)
+            kv = int(np.argmax(bs[:, 4]))
+            kc = int(np.argmin(bs[:, 5]))
+            pick = np.unique(np.linspace(0, len(bs) - 1, min(len(bs), 31)).astype(int))
+            out["bubble"] = {
+                "final_centroid_y_m": float(bs[-1, 3]),
+                "max_rise_velocity_m_s": float(bs[kv, 4]), "t_max_rise_velocity_s": float(bs[kv, 1]),
+                "min_circularity": float(bs[kc, 5]), "t_min_circularity_s": float(bs[kc, 1]),
+                "area_change_rel": float(bs[-1, 6] / bs[0, 6] - 1.0),
+                "t_s": [float(bs[i, 1]) for i in pick],
+                "centroid_y_m": [float(bs[i, 3]) for i in pick],
+                "rise_velocity_m_s": [float(bs[i, 4]) for i in pick],
+                "circularity": [float(bs[i, 5]) for i in pick],
+            }
+        if self.case.sph.max_speed_m_s is not None:
+            out["speed_caps"] = int(self.n_capped)
         g = float(np.linalg.norm(self.gravity))
         if g > 0:
             out["gravity"] = g
@@ -702,4 +909,11 @@ class SPH(Model):
         cols = ["step", "time_s", "front_m", "kinetic_J", "internal_J", "potential_J", "total_J"]
         out = {c: ser[:, k] for k, c in enumerate(cols)}
         out["step"] = ser[:, 0].astype(np.int64)
-        return {"series": out}
+        tabs = {"series": out}
+        if self.bubble_type >= 0:
+            bs = np.array(self.bubble_series, float).reshape(-1, 7)
+            cols = ["step", "time_s", "centroid_x_m", "centroid_y_m", "rise_velocity_m_s", "circularity", "area_m2"]
+            tb = {c: bs[:, k] for k, c in enumerate(cols)}
+            tb["step"] = bs[:, 0].astype(np.int64)
+            tabs["bubble"] = tb
+        return tabs
