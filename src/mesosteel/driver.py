@@ -287,15 +287,15 @@ class Run:
         log.info("model %s, %d updates/step, dt = %.6g, steps %d -> %d", m.case.model, m.n_updates, m.dt, m.step, total)
         try:
             with _signals(flag):
-                while m.step < total:
+                while m.step < total and not m.finished:
                     s = m.step
                     nxt = min(total, *((s // e + 1) * e for e in (out_every, ck_every, rc.check_every)))
                     t0 = _time.perf_counter()
                     m.advance(nxt - s)
                     self.stepping += _time.perf_counter() - t0
-                    self.steps_timed += nxt - s
+                    self.steps_timed += m.step - s  # a model that finished early took fewer
                     m.check()
-                    last = m.step >= total
+                    last = m.step >= total or m.finished
                     if m.step % out_every == 0 or last:
                         self.output(previews=previews_every or (last and rc.previews == "final"))
                     if m.step % ck_every == 0 or last:
@@ -310,6 +310,8 @@ class Run:
                         raise Interrupted(
                             f"{name} at step {m.step}: checkpoint written; continue with `mesosteel run --restart {self.out}`"
                         )
+                    if last:
+                        break
         except ModelRangeError as err:
             bar.close()
             log.error("%s", err)

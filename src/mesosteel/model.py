@@ -96,6 +96,12 @@ class Model(ABC):
         """Restore the arrays returned by :meth:`state_arrays`."""
 
     # --- optional ------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        """True when the model has reached its own end (an end time, a converged state)
+        before ``run.steps``: the driver then writes the final output and stops."""
+        return False
+
     def diagnostics(self) -> dict[str, float]:
         """Cheap scalar diagnostics recorded at each output (free energy, fractions...)."""
         return {}

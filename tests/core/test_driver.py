@@ -149,3 +149,17 @@ def test_outputs_are_readable_by_others(tmp_path, small_ch):
         os.umask(old)
     for f in (out / "summary.json", out / "fields.xdmf", next((out / "fields").glob("*.h5"))):
         assert stat.S_IMODE(f.stat().st_mode) == 0o644
+
+
+def test_model_that_finishes_early_stops_the_loop(tmp_path):
+    """A model reaching its own end (here SPH's end_time_s) ends the run there: no no-op
+    steps are counted and the last output is at the step it finished."""
+    from mesosteel.config import load_case
+
+    case = load_case("sph_sod_1d").model_dump(mode="json", exclude_none=True)
+    case["run"].update(steps=100000, output_every=50, checkpoint_every=50, previews="none")
+    case["sph"]["end_time_s"] = 0.01
+    s = mesosteel.run(case, out=tmp_path / "run", progress=False)
+    assert s["time"] == pytest.approx(0.01, rel=1e-12) and s["steps"] < 100000
+    last = sorted((tmp_path / "run" / "fields").glob("*.h5")) or sorted((tmp_path / "run" / "particles").glob("*.h5"))
+    assert int(last[-1].stem.split("_")[1]) == s["steps"]

@@ -668,6 +668,11 @@ class SPH(Model):
             return nb.config.NUMBA_NUM_THREADS if self.pos.shape[0] >= 5000 else 1
         return min(t, nb.config.NUMBA_NUM_THREADS)
 
+    @property
+    def finished(self) -> bool:
+        """True once ``sph.end_time_s`` is reached: the driver then writes the final output."""
+        return self.stopped
+
     def advance(self, nsteps: int) -> None:
         prev = nb.get_num_threads()
         nb.set_num_threads(self._threads())
@@ -679,9 +684,9 @@ class SPH(Model):
     def _advance(self, nsteps: int) -> None:
         end = self.case.sph.end_time_s
         for _ in range(int(nsteps)):
+            if self.stopped:  # end_time_s reached: no more steps (the driver stops on `finished`)
+                break
             self.step += 1
-            if self.stopped:
-                continue
             dt = self.fixed_dt if self.fixed_dt is not None else self._dt_limit()
             if end is not None and self.time + dt >= end * (1 - 1e-12):
                 dt = end - self.time
