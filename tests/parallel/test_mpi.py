@@ -115,3 +115,16 @@ def test_too_few_planes_per_rank_is_a_case_error(tmp_path):
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=_env())
     assert p.returncode != 0 and "cannot be split over 2 ranks" in p.stderr
     assert p.stderr.count("error:") == 1
+
+
+def test_mpiexec_without_mpi4py_is_a_clear_error(monkeypatch):
+    """Launched by an MPI launcher but without mpi4py: one line naming the fix."""
+    import mesosteel.parallel.comm as comm
+    from mesosteel.errors import CaseError
+
+    monkeypatch.setattr(comm, "_COMM", None)
+    monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "2")
+    monkeypatch.setitem(sys.modules, "mpi4py", None)  # import fails
+    with pytest.raises(CaseError, match=r"pip install 'mesosteel\[mpi\]'"):
+        comm.get_comm()
+    monkeypatch.setattr(comm, "_COMM", None)

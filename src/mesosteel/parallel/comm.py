@@ -47,7 +47,13 @@ def get_comm():
     if _COMM is None:
         comm = SerialComm()
         if _launched_by_mpi():
-            from mpi4py import MPI
+            try:
+                from mpi4py import MPI
+            except ModuleNotFoundError:
+                from ..errors import CaseError
+
+                raise CaseError("this run was started by mpiexec but mpi4py is not installed in this Python; "
+                                "pip install 'mesosteel[mpi]' (or run without mpiexec)") from None
 
             if MPI.COMM_WORLD.Get_size() > 1:
                 comm = MPI.COMM_WORLD
