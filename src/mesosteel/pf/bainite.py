@@ -36,7 +36,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..config import CaseBase, StrictModel
-from ..crystal import ALLOYS, euler_to_matrix, random_orientations
+from ..crystal import ALLOYS
 from ..errors import CaseError
 from ..model import GridFrame, choose_dt
 from . import martensite_theory as th
@@ -47,7 +47,6 @@ from .grid import Grid
 from .martensite import (AnalysisConfig, GrainsConfig, Martensite, MartensiteGridConfig,
                          PhaseFieldConfig, _sym6)
 from .martensite_kernel import isotropic_weights
-from .microstructure import boundary_mask, voronoi_labels
 from .nucleation import seed_box, seed_profile
 
 #: atomic masses [g/mol] used for wt% ↔ mole fraction (IUPAC standard values)
@@ -270,32 +269,12 @@ class Bainite(Martensite):
         self.D_g = cb.diffusivity_austenite_m2_s or arrhenius_austenite(self.T)
 
         # --- microstructure (as martensite) ---------------------------------------------
-        shape = self.grid.shape
-        n = ms.grains
-        if ms.grain_seeds is not None:
-            seeds = np.asarray(ms.grain_seeds, dtype=float)
-            if seeds.shape != (n, 3):
-                raise CaseError(f"microstructure.grain_seeds: expected {n} points of 3 coordinates")
-            seeds = self._to_cells(seeds)
-        else:
-            seeds = self.rng.random((n, 3)) * np.array(shape)
-        if ms.orientations == "random":
-            G = random_orientations(self.rng, n)
-        else:
-            e = np.asarray(ms.orientations, dtype=float)
-            if e.shape != (n, 3):
-                raise CaseError(f"microstructure.orientations: expected {n} triples of Euler angles [rad] or 'random'")
-            G = euler_to_matrix(e)
-        self.n_grains = n
-        self.G = np.concatenate([np.eye(3)[None], G])
-        self.labels = voronoi_labels(shape, seeds)
-        ids = self.labels.copy()
-        ids[boundary_mask(self.labels)] = 0
+        ids = self._build_grains(ms)
         self.base_ids = ids.copy()   # the austenite ids, to release untransformed cells
 
         # --- sub-unit table ---------------------------------------------------------------
         self.max_plates = int(case.subunits.max_subunits)
-        n_ids = n + 1 + self.max_plates
+        n_ids = self.n_grains + 1 + self.max_plates
         self.parent = np.full(n_ids, -1, dtype=np.int64)
         self.Q = np.zeros((n_ids, 6))         # Q0 = Aᵀ diag(f₁/d, f₂/d, 1/d) A [J/m³]
         self.P = np.zeros((n_ids, 6))         # AᵀA [-]

@@ -231,32 +231,12 @@ class Martensite(Model):
                             "set stress.sigma_Pa or use 'random' or a variant number")
 
         # --- microstructure -------------------------------------------------------------
-        shape = self.grid.shape
-        n = ms.grains
-        if ms.grain_seeds is not None:
-            seeds = np.asarray(ms.grain_seeds, dtype=float)
-            if seeds.shape != (n, 3):
-                raise CaseError(f"microstructure.grain_seeds: expected {n} points of 3 coordinates")
-            seeds = self._to_cells(seeds)
-        else:
-            seeds = self.rng.random((n, 3)) * np.array(shape)
-        if ms.orientations == "random":
-            G = random_orientations(self.rng, n)
-        else:
-            e = np.asarray(ms.orientations, dtype=float)
-            if e.shape != (n, 3):
-                raise CaseError(f"microstructure.orientations: expected {n} triples of Euler angles [rad] or 'random'")
-            G = euler_to_matrix(e)
-        self.n_grains = n
-        self.G = np.concatenate([np.eye(3)[None], G])  # index by grain id (0 unused)
-        self.labels = voronoi_labels(shape, seeds)      # Voronoi grain of every cell (incl. boundaries)
-        ids = self.labels.copy()
-        ids[boundary_mask(self.labels)] = 0
+        ids = self._build_grains(ms)
 
         # --- plates: table sized for every nucleus the case can make ---------------------
         nuc = case.nucleation
         self.max_plates = len(nuc.seeds) + (nuc.boundary_max if nuc.boundary_every else 0)
-        n_ids = n + 1 + self.max_plates
+        n_ids = self.n_grains + 1 + self.max_plates
         self.parent = np.full(n_ids, -1, dtype=np.int64)
         self.Q = np.zeros((n_ids, 6))
         self.plate_variant = np.zeros(self.max_plates, dtype=np.int64)
@@ -286,6 +266,33 @@ class Martensite(Model):
         self._nucleate(0)
 
     # ----------------------------------------------------------------------------------
+    def _build_grains(self, ms) -> np.ndarray:
+        """Voronoi austenite grains of ``[microstructure]`` (seeds and orientations given or
+        drawn from ``self.rng``, in that order); sets ``n_grains``, ``G`` (orientation by
+        grain id, 0 unused) and ``labels``; returns the interior ids, 0 on boundaries."""
+        shape = self.grid.shape
+        n = ms.grains
+        if ms.grain_seeds is not None:
+            seeds = np.asarray(ms.grain_seeds, dtype=float)
+            if seeds.shape != (n, 3):
+                raise CaseError(f"microstructure.grain_seeds: expected {n} points of 3 coordinates")
+            seeds = self._to_cells(seeds)
+        else:
+            seeds = self.rng.random((n, 3)) * np.array(shape)
+        if ms.orientations == "random":
+            G = random_orientations(self.rng, n)
+        else:
+            e = np.asarray(ms.orientations, dtype=float)
+            if e.shape != (n, 3):
+                raise CaseError(f"microstructure.orientations: expected {n} triples of Euler angles [rad] or 'random'")
+            G = euler_to_matrix(e)
+        self.n_grains = n
+        self.G = np.concatenate([np.eye(3)[None], G])  # index by grain id (0 unused)
+        self.labels = voronoi_labels(shape, seeds)      # Voronoi grain of every cell (incl. boundaries)
+        ids = self.labels.copy()
+        ids[boundary_mask(self.labels)] = 0
+        return ids
+
     def _to_cells(self, pos) -> np.ndarray:
         """Positions in the case's unit (microstructure.coordinates) → cell coordinates."""
         pos = np.asarray(pos, dtype=float)
