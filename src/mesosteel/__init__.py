@@ -17,7 +17,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-__all__ = ["run", "load_case", "__version__"]
+__all__ = ["run", "sweep", "load_case", "__version__"]
 
 
 def run(case=None, out=None, overrides=None, **kwargs):
@@ -29,6 +29,16 @@ def run(case=None, out=None, overrides=None, **kwargs):
     from .driver import run as _run
 
     return _run(case, out=out, overrides=overrides, **kwargs)
+
+
+def sweep(case, params, out, overrides=None, **kwargs):
+    """Run every combination of ``params`` (``{"sph.h": [1.5, 2.0], ...}``) of a case on
+    dask.distributed, into ``out``; same as ``mesosteel sweep``. Returns the table rows.
+    See :func:`mesosteel.parallel.sweep.sweep` for all keyword arguments.
+    """
+    from .parallel.sweep import sweep as _sweep
+
+    return _sweep(case, params, out, overrides, **kwargs)
 
 
 def load_case(case, overrides=None):

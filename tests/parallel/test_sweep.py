@@ -19,7 +19,8 @@ pytest.importorskip("distributed")
 
 from mesosteel import run  # noqa: E402
 from mesosteel.io.frames import list_outputs, read_frame  # noqa: E402
-from mesosteel.parallel.sweep import combinations, parse_params, run_name, split_values, sweep  # noqa: E402
+from mesosteel import sweep  # noqa: E402
+from mesosteel.parallel.sweep import combinations, parse_params, run_name, split_values  # noqa: E402
 
 FIXED = {"grid.shape": [24, 24], "run.steps": 200, "run.output_every": 100, "run.checkpoint_every": 100,
          "run.previews": "none"}
