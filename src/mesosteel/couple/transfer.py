@@ -1,0 +1,292 @@
+"""Transfers between SPH particles and the cells of a uniform grid.
+
+Weights: a particle ``p`` at ``x_p`` with volume ``V_p = m_p / ρ_p`` and a cell ``c`` with
+centre ``x_c`` interact with ``w_cp = V_p W(|x_c − x_p|, h)``, W an SPH kernel of
+:mod:`mesosteel.sph.kernels` with support ``R`` (``h`` for Lucy, ``2h`` for the others).
+
+Intensive fields (velocity, temperature, concentration), normalised (Shepard) interpolation:
+
+- particles → grid: ``f_c = Σ_p w_cp f_p / Σ_p w_cp`` (a cell with no particle in reach keeps
+  a fill value and is flagged in the returned mask);
+- grid → particles: ``f_p = Σ_c W_cp f_c / Σ_c W_cp``.
+
+Both reproduce a constant field exactly.
+
+Extensive quantities (solute amount in mol, energy in J), conservative partitions:
+
+- particles → grid: each particle splits its amount over the cells in reach,
+  ``Q_c = Σ_p (W_cp / S_p) Q_p`` with ``S_p = Σ_c W_cp``, so ``Σ_c Q_c = Σ_p Q_p``;
+- grid → particles: each cell splits its amount over the particles in reach,
+  ``Q_p = Σ_c (w_cp / S_c) Q_c`` with ``S_c = Σ_p w_cp``, so ``Σ_p Q_p = Σ_c Q_c``
+  (a cell that holds an amount but has no particle in reach keeps it; it is returned).
+
+Positions are in metres (or the model's length unit, the same for grid and particles);
+the grid is cell-centred: cell ``(i, j, k)`` has centre ``lo + (i + ½, j + ½, k + ½) Δx``.
+Arrays on the grid are interior arrays indexed ``[x, y(, z)]`` like
+:meth:`mesosteel.pf.grid.Grid.interior`; a 2D grid is ``(nx, ny)``.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from ..errors import CaseError
+from ..sph.kernels import get_kernel, kernel_w
+
+
+# --- binning of particles into bins of the kernel's support -----------------------------
+@nb.njit(cache=True)
+def _bin_particles(pos, lo, size, nbin, dim, periodic):
+    n = pos.shape[0]
+    cid = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        flat = 0
+        for a in range(dim - 1, -1, -1):
+            b = int(np.floor((pos[p, a] - lo[a]) / size[a]))
+            if periodic[a]:
+                b %= nbin[a]
+            else:
+                b = min(max(b, 0), nbin[a] - 1)
+            flat = flat * nbin[a] + b
+        cid[p] = flat
+    total = 1
+    for a in range(dim):
+        total *= nbin[a]
+    start = np.zeros(total + 1, dtype=np.int64)
+    for p in range(n):
+        start[cid[p] + 1] += 1
+    for b in range(total):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        order[fill[cid[p]]] = p
+        fill[cid[p]] += 1
+    return start, order
+
+
+@nb.njit(cache=True, inline="always")
+def _sep(d, length, periodic):
+    if periodic:
+        d -= length * np.round(d / length)
+    return d
+
+
+@nb.njit(cache=True, inline="always")
+def _cell_centre(flat, shape, lo, dx, a):
+    # flat index of cell (i, j, k) = (i * ny + j) * nz + k ([x, y, z] C order)
+    if a == 0:
+        i = flat // (shape[1] * shape[2])
+    elif a == 1:
+        i = (flat // shape[2]) % shape[1]
+    else:
+        i = flat % shape[2]
+    return lo[a] + (i + 0.5) * dx
+
+
+# --- cell-centric sums: Σ_p (coef_p) W_cp (val_p), parallel over cells ------------------
+@nb.njit(cache=True, parallel=True)
+def _cell_sum(val, coef, pos, start, order, lo, dx, shape, length, periodic, nbin, size, dim, code, h, out, norm):
+    ncell = shape[0] * shape[1] * shape[2]
+    for c in nb.prange(ncell):
+        xc = np.zeros(3)
+        bc = np.zeros(3, dtype=np.int64)
+        for a in range(dim):
+            xc[a] = _cell_centre(c, shape, lo, dx, a)
+            bc[a] = min(max(int(np.floor((xc[a] - lo[a]) / size[a])), 0), nbin[a] - 1)
+        acc = 0.0
+        wsum = 0.0
+        r0 = np.zeros(3, dtype=np.int64)
+        r1 = np.zeros(3, dtype=np.int64)
+        for a in range(3):
+            if a < dim:
+                if periodic[a] and nbin[a] >= 3:
+                    r0[a], r1[a] = -1, 1
+                elif periodic[a]:  # fewer than 3 bins: scan each once
+                    r0[a], r1[a] = -bc[a], nbin[a] - 1 - bc[a]
+                else:
+                    r0[a], r1[a] = max(-1, -bc[a]), min(1, nbin[a] - 1 - bc[a])
+        for dz in range(r0[2], r1[2] + 1):
+            for dy in range(r0[1], r1[1] + 1):
+                for dxb in range(r0[0], r1[0] + 1):
+                    off = (dxb, dy, dz)
+                    flat = 0
+                    for a in range(dim - 1, -1, -1):
+                        b = bc[a] + off[a]
+                        if periodic[a]:
+                            b %= nbin[a]
+                        flat = flat * nbin[a] + b
+                    for s in range(start[flat], start[flat + 1]):
+                        p = order[s]
+                        r2 = 0.0
+                        for a in range(dim):
+                            d = _sep(xc[a] - pos[p, a], length[a], periodic[a])
+                            r2 += d * d
+                        w = kernel_w(code, np.sqrt(r2), h, dim) * coef[p]
+                        acc += w * val[p]
+                        wsum += w
+        out[c] = acc
+        norm[c] = wsum
+
+
+# --- particle-centric sums: Σ_c (coef_c) W_cp (val_c), parallel over particles ----------
+@nb.njit(cache=True, parallel=True)
+def _particle_sum(val, coef, pos, lo, dx, shape, length, periodic, dim, code, h, support, out, norm):
+    n = pos.shape[0]
+    reach = int(np.ceil(support / dx)) + 1
+    for p in nb.prange(n):
+        lo_i = np.zeros(3, dtype=np.int64)
+        hi_i = np.zeros(3, dtype=np.int64)
+        for a in range(3):
+            if a < dim:
+                centre = int(np.floor((pos[p, a] - lo[a]) / dx))
+                lo_i[a], hi_i[a] = centre - reach, centre + reach
+                if not periodic[a]:
+                    lo_i[a], hi_i[a] = max(lo_i[a], 0), min(hi_i[a], shape[a] - 1)
+                elif hi_i[a] - lo_i[a] + 1 > shape[a]:  # the support wraps the whole axis
+                    lo_i[a], hi_i[a] = 0, shape[a] - 1
+        acc = 0.0
+        wsum = 0.0
+        for i in range(lo_i[0], hi_i[0] + 1):
+            ii = i % shape[0]
+            dxx = _sep(lo[0] + (ii + 0.5) * dx - pos[p, 0], length[0], periodic[0])
+            for j in range(lo_i[1], hi_i[1] + 1):
+                jj = j % shape[1]
+                dyy = _sep(lo[1] + (jj + 0.5) * dx - pos[p, 1], length[1], periodic[1]) if dim > 1 else 0.0
+                for k in range(lo_i[2], hi_i[2] + 1):
+                    kk = k % shape[2]
+                    dzz = _sep(lo[2] + (kk + 0.5) * dx - pos[p, 2], length[2], periodic[2]) if dim > 2 else 0.0
+                    r = np.sqrt(dxx * dxx + dyy * dyy + dzz * dzz)
+                    if r >= support:
+                        continue
+                    c = (ii * shape[1] + jj) * shape[2] + kk
+                    w = kernel_w(code, r, h, dim) * coef[c]
+                    acc += w * val[c]
+                    wsum += w
+        out[p] = acc
+        norm[p] = wsum
+
+
+class Transfer:
+    """Particle ↔ grid transfers for one particle configuration.
+
+    Parameters
+    ----------
+    shape : cells along x, y(, z).
+    spacing : cell size Δx [m, or the model's length unit].
+    h : smoothing length of the transfer kernel [same unit]; it should reach at least one
+        cell and one particle from everywhere that matters (``h ≥ Δx`` and ``h ≥`` the
+        particle spacing).
+    kernel : an SPH kernel name (``wendland_c2`` by default).
+    lo : the grid's lower corner [same unit] (default the origin).
+    periodic : per axis, whether the grid (and the particles) are periodic.
+
+    Call :meth:`bind` with the particles' positions and volumes before transferring; bind
+    again after the particles move.
+    """
+
+    def __init__(self, shape, spacing: float, h: float, kernel: str = "wendland_c2", lo=None, periodic=None):
+        self.dim = len(shape)
+        if self.dim not in (2, 3):
+            raise CaseError("transfer grid: expected 2 or 3 cell counts")
+        if h <= 0 or spacing <= 0:
+            raise CaseError("transfer: h and the grid spacing must be > 0")
+        self.shape2 = tuple(int(n) for n in shape)
+        self.shape = np.array(list(self.shape2) + [1] * (3 - self.dim), dtype=np.int64)
+        self.dx = float(spacing)
+        self.h = float(h)
+        self.kernel = get_kernel(kernel)
+        self.code = self.kernel.code
+        self.support = self.kernel.support * self.h
+        self.lo = np.zeros(3) if lo is None else np.array(list(lo) + [0.0] * (3 - len(lo)), dtype=np.float64)
+        per = [False] * self.dim if periodic is None else list(periodic)
+        self.periodic = np.array(per + [False] * (3 - self.dim), dtype=np.bool_)
+        self.length = self.shape * self.dx
+        nbin = np.maximum(1, np.floor(self.length / self.support).astype(np.int64))
+        self.nbin = nbin
+        self.size = self.length / nbin  # bins at least the support wide
+        self.pos = None
+
+    # --- configuration --------------------------------------------------------------
+    def bind(self, pos: np.ndarray, volume: np.ndarray) -> None:
+        """Particles at ``pos`` (N × dim) [m] with volumes ``volume`` = m/ρ [m^dim]."""
+        pos = np.ascontiguousarray(pos, dtype=np.float64)
+        if pos.ndim != 2 or pos.shape[1] != self.dim:
+            raise ValueError(f"pos must be (N, {self.dim})")
+        self.pos = np.zeros((pos.shape[0], 3))
+        self.pos[:, : self.dim] = pos
+        self.volume = np.ascontiguousarray(volume, dtype=np.float64)
+        self.start, self.order = _bin_particles(self.pos, self.lo, self.size, self.nbin, self.dim, self.periodic)
+        ones_p = np.ones(len(self.volume))
+        ones_c = np.ones(int(np.prod(self.shape)))
+        # S_c = Σ_p V_p W_cp (cells) and S_p = Σ_c W_cp (particles)
+        self.S_c = self._to_cells(ones_p, self.volume)[1]
+        self.S_p = self._to_particles(ones_c, ones_c)[1]
+
+    def _to_cells(self, val, coef):
+        n = int(np.prod(self.shape))
+        out, norm = np.empty(n), np.empty(n)
+        _cell_sum(np.ascontiguousarray(val, dtype=np.float64), np.ascontiguousarray(coef, dtype=np.float64),
+                  self.pos, self.start, self.order, self.lo, self.dx, self.shape, self.length, self.periodic,
+                  self.nbin, self.size, self.dim, self.code, self.h, out, norm)
+        return out, norm
+
+    def _to_particles(self, val, coef):
+        n = self.pos.shape[0]
+        out, norm = np.empty(n), np.empty(n)
+        _particle_sum(np.ascontiguousarray(val, dtype=np.float64).ravel(), np.ascontiguousarray(coef, dtype=np.float64),
+                      self.pos, self.lo, self.dx, self.shape, self.length, self.periodic, self.dim, self.code,
+                      self.h, self.support, out, norm)
+        return out, norm
+
+    def _need(self):
+        if self.pos is None:
+            raise RuntimeError("Transfer.bind(pos, volume) first")
+
+    def _grid(self, flat):
+        return flat.reshape(self.shape2)
+
+    # --- intensive fields -----------------------------------------------------------
+    def interpolate_to_grid(self, values: np.ndarray, fill: float = 0.0):
+        """Normalised interpolation of a particle field onto cell centres.
+
+        Returns ``(field, covered)``: the grid field (``fill`` where no particle reaches)
+        and the boolean mask of cells some particle reaches.
+        """
+        self._need()
+        acc, wsum = self._to_cells(values, self.volume)
+        covered = wsum > 0
+        f = np.full_like(acc, float(fill))
+        f[covered] = acc[covered] / wsum[covered]
+        return self._grid(f), self._grid(covered)
+
+    def interpolate_to_particles(self, field: np.ndarray) -> np.ndarray:
+        """Normalised interpolation of a grid field at the particles (every particle
+        inside the grid reaches some cell)."""
+        self._need()
+        ones_c = np.ones(int(np.prod(self.shape)))
+        acc, wsum = self._to_particles(np.asarray(field, dtype=np.float64).ravel(), ones_c)
+        out = np.zeros_like(acc)
+        ok = wsum > 0
+        out[ok] = acc[ok] / wsum[ok]
+        return out
+
+    # --- extensive quantities -------------------------------------------------------
+    def deposit_to_grid(self, amounts: np.ndarray) -> np.ndarray:
+        """Split each particle's amount over the cells in reach: ``Σ_c Q_c = Σ_p Q_p``."""
+        self._need()
+        q = np.asarray(amounts, dtype=np.float64)
+        if np.any(self.S_p <= 0):
+            raise ValueError("a particle reaches no cell: it lies outside the grid by more than the support")
+        return self._grid(self._to_cells(q / self.S_p, np.ones_like(q))[0])
+
+    def distribute_to_particles(self, amounts: np.ndarray) -> tuple[np.ndarray, float]:
+        """Split each cell's amount over the particles in reach: ``Σ_p Q_p = Σ_c Q_c``
+        minus what lies in cells no particle reaches (returned as the second value)."""
+        self._need()
+        q = np.asarray(amounts, dtype=np.float64).ravel()
+        reached = self.S_c > 0
+        coef = np.zeros_like(q)
+        coef[reached] = 1.0 / self.S_c[reached]
+        out = self._to_particles(q * coef, np.ones_like(q))[0] * self.volume
+        return out, float(q[~reached].sum())
