@@ -101,7 +101,10 @@ def _short_names(keys: list[str]) -> dict[str, str]:
 def run_name(index: int, combo: dict[str, Any]) -> str:
     """A folder name for run ``index``: ``003_kernel-lucy_h-1.5`` (safe characters only)."""
     short = _short_names(list(combo))
-    parts = [f"{short[k]}-{v}" for k, v in combo.items()]
+    def text(v):
+        return "x".join(text(x) for x in v) if isinstance(v, (list, tuple)) else str(v)
+
+    parts = [f"{short[k]}-{text(v)}" for k, v in combo.items()]
     name = re.sub(r"[^A-Za-z0-9._+-]+", "", "_".join(parts).replace(" ", ""))
     return f"{index:03d}_{name}"[:120]
 
@@ -319,23 +322,26 @@ def plot_results(path: Path, param_keys: list[str], rows: list[dict], keys: list
     from ..io.atomic import atomic_write
 
     x_key, others = param_keys[0], param_keys[1:]
-    xs = list(dict.fromkeys(r[x_key] for r in rows))
+    xs = list({repr(r[x_key]): r[x_key] for r in rows}.values())  # values may be lists
     numeric_x = all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs)
     ncol = min(3, len(keys))
     nrow = math.ceil(len(keys) / ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.2 * nrow), squeeze=False)
-    groups = list(dict.fromkeys(tuple(r[k] for k in others) for r in rows))
+
+    def group(r):
+        return repr(tuple(r[k] for k in others))
+
+    groups = list({group(r): tuple(r[k] for k in others) for r in rows}.items())
     for ax, key in zip(axes.flat, keys):
-        for g in groups:
-            pts = [(r[x_key], r.get(key)) for r in rows
-                   if tuple(r[k] for k in others) == g and isinstance(r.get(key), (int, float))]
+        for gk, g in groups:
+            pts = [(r[x_key], r.get(key)) for r in rows if group(r) == gk and isinstance(r.get(key), (int, float))]
             if not pts:
                 continue
-            px = [p[0] if numeric_x else xs.index(p[0]) for p in pts]
+            px = [p[0] if numeric_x else [repr(x) for x in xs].index(repr(p[0])) for p in pts]
             label = ", ".join(f"{k.rsplit('.', 1)[-1]}={v}" for k, v in zip(others, g)) or None
             ax.plot(px, [p[1] for p in pts], "o-", label=label)
         if not numeric_x:
-            ax.set_xticks(range(len(xs)), [str(x) for x in xs])
+            ax.set_xticks(range(len(xs)), [_fmt(x) for x in xs], fontsize=7)
         ax.set_xlabel(x_key)
         ax.set_title(key, fontsize=9)
         if others and len(groups) <= 8:

@@ -34,7 +34,7 @@ from ..errors import CaseError
 from ..model import choose_dt
 from .base import GridModel, kernel_threads
 from .grid import Grid, GridConfig, require_bc
-from .solidification_kernels import diagnostics_planes, flux_point, solidification_step
+from .solidification_kernels import advect_liquid, diagnostics_planes, flux_point, solidification_step
 
 #: a₂ of the thin-interface analysis (Karma & Rappel 1998): λ = D τ0 / (a₂ W0²) gives zero kinetics
 A2_KARMA_RAPPEL = 0.6267
@@ -72,6 +72,13 @@ class SeedConfig(StrictModel):
                                              "x < radius (a flat front, for tests)")
 
 
+class FlowConfig(StrictModel):
+    """``[flow]``: a prescribed liquid velocity that advects U (Beckermann et al., J. Comput.
+    Phys. 154 (1999) 468: the term (1 − φ)/2 v·∇U, zero in the solid)."""
+
+    velocity: list[float] = Field(description="uniform liquid velocity (vx, vy(, vz)) [grid length / grid time]")
+
+
 class SolidificationCase(CaseBase):
     """Case schema of ``model = "solidification"``: [run], [grid], [solidification], [seed]."""
 
@@ -79,12 +86,16 @@ class SolidificationCase(CaseBase):
     grid: GridConfig
     solidification: SolidificationParams = Field(default_factory=SolidificationParams)
     seed: SeedConfig = Field(default_factory=SeedConfig)
+    flow: FlowConfig | None = Field(None, description="prescribed liquid flow (default none)")
 
     @model_validator(mode="after")
     def _centre(self):
         c = self.seed.centre
         if c is not None and len(c) != len(self.grid.shape):
             raise ValueError(f"seed.centre has {len(c)} entries; the grid has {len(self.grid.shape)} dimensions")
+        if self.flow is not None and len(self.flow.velocity) != len(self.grid.shape):
+            raise ValueError(f"flow.velocity has {len(self.flow.velocity)} entries; the grid has "
+                             f"{len(self.grid.shape)} dimensions")
         return self
 
 
@@ -128,7 +139,7 @@ class Solidification(GridModel):
         p = case.solidification
         self.grid = g = Grid.from_config(case.grid)
         require_bc(g, {"noflux", "periodic"}, "solidification")
-        g.check_memory(4)
+        g.check_memory(4 if case.flow is None else 7)
         self.p = p
         self.lam = p.lam
         d = g.ndim
@@ -139,6 +150,14 @@ class Solidification(GridModel):
         f2 = 2.0 + 4.0 * self.lam * (abs(p.undercooling) + 1.0) * 2.0 / (3.0 * math.sqrt(3.0))
         dt_phi = 2.0 * p.tau0 * a_min**2 / (self.stiffness * 4.0 * d / g.spacing**2 + f2)
         dt_U = g.stable_dt_diffusion(p.diffusivity)
+        self.vel = None
+        if case.flow is not None:
+            v = [float(c) for c in case.flow.velocity] + [0.0] * (3 - d)
+            self.vel = np.zeros((3, *g.padded_shape))
+            for a in range(3):
+                self.vel[a] = v[a]
+            # explicit Euler, diffusion + first-order upwind: dt (2 d D/Δx² + Σ|v|/Δx) ≤ 1
+            dt_U = 1.0 / (2.0 * d * p.diffusivity / g.spacing**2 + sum(abs(c) for c in v) / g.spacing)
         self.dt_limit = min(dt_phi, dt_U)
         self.dt_limits = {"phi": dt_phi, "U": dt_U}
         self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety,
@@ -193,6 +212,8 @@ class Solidification(GridModel):
             def update(i0, i1):
                 solidification_step(phi, U, po, uo, inv_dx, p.tau0, p.W0**2, p.eps4, c0, s0, self.lam,
                                     p.diffusivity, self.dt, is3d, i0, i1)
+                if self.vel is not None:
+                    advect_liquid(phi, U, self.vel, uo, inv_dx, self.dt, is3d, i0, i1)
 
             # both halos in flight while the planes that need neither are updated
             reqs = g.fill_begin(phi) + g.fill_begin(U)
@@ -225,35 +246,68 @@ class Solidification(GridModel):
         """∫(U − φ/2) dV, conserved with no-flux/periodic boundaries."""
         return float(self._sums()[1])
 
-    def tip_position(self) -> float:
-        """Largest x where φ = 0 along the x axis (y = z = 0), linearly interpolated between
-        cell centres; the value on the axis is extrapolated from the two nearest rows,
-        φ(0) ≈ (9φ(Δx/2) − φ(3Δx/2))/8 (exact for a profile quadratic and even in y, as the
-        no-flux face makes it to leading order).
-        NaN if φ < 0 along the whole axis."""
+    def _axis_row(self, centre_yz=(0.0, 0.0)) -> np.ndarray:
+        """φ along x (padded planes) on the line y = centre_y (z = centre_z): on the lower
+        face (centre 0) extrapolated from the two nearest rows, φ(0) ≈ (9φ(Δx/2) − φ(3Δx/2))/8
+        (exact for a profile quadratic and even about the no-flux face, as it is to leading
+        order); elsewhere interpolated linearly between the rows that bracket it."""
         g = self.grid
         phi = self.fields["phi"]
         g.fill(phi)
-        if g.ndim == 2:
-            row = (9.0 * phi[:, 1, 1] - phi[:, 2, 1]) / 8.0 if g.shape[1] > 1 else phi[:, 1, 1]
-        else:
+
+        def rows(axis_len, c):
+            # (padded index, weight) pairs for coordinate c along an axis of axis_len cells
+            if axis_len == 1:
+                return [(1, 1.0)]
+            if c <= 0.5 * g.spacing:
+                return [(1, 9.0 / 8.0), (2, -1.0 / 8.0)]
+            f = c / g.spacing - 0.5
+            j = min(int(math.floor(f)), axis_len - 2)
+            w = f - j
+            return [(j + 1, 1.0 - w), (j + 2, w)]
+
+        ry = rows(g.shape[1], centre_yz[0])
+        rz = rows(g.shape[2], centre_yz[1]) if g.ndim == 3 else [(1, 1.0)]
+        if g.ndim == 3 and centre_yz == (0.0, 0.0):
             # φ(0, 0) ≈ φ00 + (φ00 − φ10)/8 + (φ00 − φ01)/8 (the same extrapolation along y and z)
-            row = phi[:, 1, 1] + (phi[:, 1, 1] - phi[:, 2, 1]) / 8.0 + (phi[:, 1, 1] - phi[:, 1, 2]) / 8.0
+            return phi[:, 1, 1] + (phi[:, 1, 1] - phi[:, 2, 1]) / 8.0 + (phi[:, 1, 1] - phi[:, 1, 2]) / 8.0
+        return sum(wy * wz * phi[:, jy, jz] for jy, wy in ry for jz, wz in rz)
+
+    def _crossings(self, row: np.ndarray) -> tuple[float, float]:
+        """(smallest x of a liquid → solid crossing, largest x of a solid → liquid one) of
+        φ = 0 along ``row`` over all ranks, linearly interpolated; NaN where none."""
+        g = self.grid
         nx = g.shape[0]
-        # local crossings between padded planes i and i+1 (i = 1..nx; nx+1 is the halo/ghost)
-        a, b = row[1:nx + 1], row[2:nx + 2]
-        hit = np.nonzero((a >= 0.0) & (b < 0.0))[0]
-        if g._do_xhi:  # the ghost plane of the last rank is a boundary copy, not a cell
-            hit = hit[hit < nx - 1]
-        x = math.nan
-        if hit.size:
-            i = int(hit[-1])
-            frac = a[i] / (a[i] - b[i])
-            x = (g.i0 + i + 0.5 + frac) * g.spacing
+        a, b = row[1:nx + 1], row[2:nx + 2]  # planes i and i+1 (nx+1: halo or ghost)
+        ok = np.arange(nx) < (nx - 1 if g._do_xhi else nx)  # the last rank's ghost is no cell
+        down = np.nonzero((a >= 0.0) & (b < 0.0) & ok)[0]
+        up = np.nonzero((a < 0.0) & (b >= 0.0) & ok)[0]
+        right = left = math.nan
+        if down.size:
+            i = int(down[-1])
+            right = (g.i0 + i + 0.5 + a[i] / (a[i] - b[i])) * g.spacing
+        if up.size:
+            i = int(up[0])
+            left = (g.i0 + i + 0.5 + a[i] / (a[i] - b[i])) * g.spacing
         if self.comm.size > 1:
-            xs = [v for v in self.comm.allgather(x) if not math.isnan(v)]
-            x = max(xs) if xs else math.nan
-        return x
+            both = self.comm.allgather((left, right))
+            ls = [v[0] for v in both if not math.isnan(v[0])]
+            rs = [v[1] for v in both if not math.isnan(v[1])]
+            left, right = (min(ls) if ls else math.nan), (max(rs) if rs else math.nan)
+        return left, right
+
+    def tip_position(self) -> float:
+        """Largest x where φ = 0 along the x axis (y = z = 0), linearly interpolated between
+        cell centres (see :meth:`_axis_row`). NaN if φ < 0 along the whole axis."""
+        return self._crossings(self._axis_row())[1]
+
+    def arm_lengths(self) -> tuple[float, float]:
+        """Lengths of the −x and +x arms from the seed centre, along the line through it
+        [grid length]: ``(centre_x − left tip, right tip − centre_x)``."""
+        c = self.case.seed.centre or [0.0] * self.grid.ndim
+        yz = (float(c[1]), float(c[2]) if len(c) > 2 else 0.0)
+        left, right = self._crossings(self._axis_row(yz))
+        return float(c[0] - left), float(right - c[0])
 
     def diagnostics(self) -> dict[str, float]:
         """Solid volume and fraction, F, enthalpy and its relative drift, tip position."""
@@ -269,4 +323,10 @@ class Solidification(GridModel):
              "dt_limit_phi": self.dt_limits["phi"], "dt_limit_U": self.dt_limits["U"], "lambda": self.lam,
              "ranks": self.comm.size}
         s.update(self.diagnostics())
+        if self.case.flow is not None:
+            # the arm facing the incoming flow is upstream (the −x arm for vx > 0)
+            minus, plus = self.arm_lengths()
+            vx = float(self.case.flow.velocity[0])
+            s["flow_velocity"] = [float(v) for v in self.case.flow.velocity]
+            s["tip_upstream"], s["tip_downstream"] = (minus, plus) if vx >= 0 else (plus, minus)
         return s

@@ -201,3 +201,30 @@ def diagnostics_planes(phi, U, inv_dx, W02, eps4, c0, s0, lam, is3d):
         out[i - 1, 1] = s_h
         out[i - 1, 2] = s_f
     return out
+
+
+@nb.njit(parallel=True, cache=True)
+def advect_liquid(phi, U, vel, U_out, inv_dx, dt, is3d, i_lo, i_hi):
+    """Add the advection of U by the liquid, −dt (1 − φ)/2 v·∇U, to ``U_out`` on x-planes
+    ``i_lo <= i < i_hi`` (first-order upwind differences of the old ``U``; ghosts filled).
+
+    ``vel`` is the padded velocity field (3, nx+2, ny+2, nz+2) [grid length/time]; the
+    factor (1 − φ)/2, clipped to [0, 1], is the liquid fraction: the solid does not move.
+    """
+    ny = phi.shape[1] - 2
+    nz = phi.shape[2] - 2
+    for i in prange(i_lo, i_hi):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                lf = min(max(0.5 * (1.0 - phi[i, j, k]), 0.0), 1.0)
+                if lf == 0.0:
+                    continue
+                u = U[i, j, k]
+                vx = vel[0, i, j, k]
+                vy = vel[1, i, j, k]
+                adv = vx * (u - U[i - 1, j, k] if vx > 0.0 else U[i + 1, j, k] - u)
+                adv += vy * (u - U[i, j - 1, k] if vy > 0.0 else U[i, j + 1, k] - u)
+                if is3d:
+                    vz = vel[2, i, j, k]
+                    adv += vz * (u - U[i, j, k - 1] if vz > 0.0 else U[i, j, k + 1] - u)
+                U_out[i, j, k] -= dt * lf * adv * inv_dx
