@@ -194,7 +194,7 @@ class Run:
         self.model = model
         self.comm = get_comm()
         self.root = self.comm.rank == 0
-        self.kind = None
+        self.kinds: list[str] | None = None
         h = history or {}
         self.diag_rows: list[dict] = h.get("diagnostics", [])
         self.entries: list[list] = h.get("entries", [])
@@ -209,19 +209,23 @@ class Run:
     def output(self, previews: bool) -> None:
         m = self.model
         frame = m.frame()  # collective: gathered on rank 0
+        # a model may hand several frames (a grid and particles, for coupled models)
+        frames = list(frame) if isinstance(frame, (list, tuple)) else [frame]
         row = {"step": m.step, "time": m.time}
         row.update({k: float(v) for k, v in m.diagnostics().items()})  # collective
         self.diag_rows = [r for r in self.diag_rows if r["step"] < m.step] + [row]
-        self.kind = self.kind or self.comm.bcast(frame_kind(frame) if self.root else None, root=0)
-        rel = f"{self.kind}/{self.kind}_{m.step:08d}.h5"
-        self.entries = [e for e in self.entries if e[0] < m.step] + [[m.step, m.time, rel]]
+        self.kinds = self.kinds or self.comm.bcast([frame_kind(f) for f in frames] if self.root else None, root=0)
+        rels = [f"{k}/{k}_{m.step:08d}.h5" for k in self.kinds]
+        self.entries = [e for e in self.entries if e[0] < m.step] + [[m.step, m.time, r] for r in rels]
         if not self.root:
             return
-        write_frame(self.out / rel, frame, m.step, m.time)
-        write_xdmf(self.out / f"{self.kind}.xdmf", [tuple(e) for e in self.entries])
+        for kind, rel, fr in zip(self.kinds, rels, frames):
+            write_frame(self.out / rel, fr, m.step, m.time)
+            write_xdmf(self.out / f"{kind}.xdmf", [tuple(e) for e in self.entries if e[2].startswith(kind + "/")])
         _write_csv(self.out / "diagnostics.csv", self.diag_rows)
         if previews:
-            write_previews(self.out / "previews", frame, m.step, m.time, getattr(m, "time_unit", ""))
+            for fr in frames:
+                write_previews(self.out / "previews", fr, m.step, m.time, getattr(m, "time_unit", ""))
 
     def history(self) -> dict:
         return {

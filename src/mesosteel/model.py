@@ -83,8 +83,10 @@ class Model(ABC):
         """Take ``nsteps`` time steps, updating ``self.step`` and ``self.time``."""
 
     @abstractmethod
-    def frame(self) -> GridFrame | ParticleFrame:
-        """What to write at an output time."""
+    def frame(self) -> GridFrame | ParticleFrame | list:
+        """What to write at an output time: one frame, or a list of frames of different
+        kinds (a grid and particles: written as ``fields/`` and ``particles/``, each with
+        its ``.xdmf``)."""
 
     @abstractmethod
     def state_arrays(self) -> dict[str, np.ndarray]:

@@ -15,6 +15,7 @@ MODELS: dict[str, str] = {
     "sph": "mesosteel.sph.model:SPH",
     "solidification": "mesosteel.pf.solidification:Solidification",
     "bainite": "mesosteel.pf.bainite:Bainite",
+    "solidification_flow": "mesosteel.couple.model:SolidificationFlow",
 }
 
 

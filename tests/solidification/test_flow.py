@@ -40,7 +40,7 @@ def test_upwind_advection_is_exact_for_a_linear_field():
 def _dendrite(tmp_path, v):
     over = {"grid.shape": [110, 40], "seed.centre": [44.0, 0.0], "run.steps": 1500,
             "run.output_every": 1500, "run.previews": "none", "flow.velocity": [v, 0.0]}
-    return run("dendrite_in_flow", out=tmp_path / f"v{v}", overrides=over, progress=False)
+    return run("dendrite_in_flow_prescribed", out=tmp_path / f"v{v}", overrides=over, progress=False)
 
 
 def test_flow_makes_the_upstream_arm_grow_faster(tmp_path):
@@ -57,4 +57,4 @@ def test_flow_makes_the_upstream_arm_grow_faster(tmp_path):
 
 def test_flow_velocity_must_match_the_grid(tmp_path):
     with pytest.raises(CaseError, match="flow.velocity"):
-        run("dendrite_in_flow", out=tmp_path / "x", overrides={"flow.velocity": [1.0, 0.0, 0.0]}, progress=False)
+        run("dendrite_in_flow_prescribed", out=tmp_path / "x", overrides={"flow.velocity": [1.0, 0.0, 0.0]}, progress=False)

@@ -217,11 +217,22 @@ class Transfer:
         self.pos[:, : self.dim] = pos
         self.volume = np.ascontiguousarray(volume, dtype=np.float64)
         self.start, self.order = _bin_particles(self.pos, self.lo, self.size, self.nbin, self.dim, self.periodic)
-        ones_p = np.ones(len(self.volume))
-        ones_c = np.ones(int(np.prod(self.shape)))
-        # S_c = Σ_p V_p W_cp (cells) and S_p = Σ_c W_cp (particles)
-        self.S_c = self._to_cells(ones_p, self.volume)[1]
-        self.S_p = self._to_particles(ones_c, ones_c)[1]
+        self._S_c = self._S_p = None
+
+    @property
+    def S_c(self) -> np.ndarray:
+        """Σ_p V_p W_cp per cell (computed on first use after :meth:`bind`)."""
+        if self._S_c is None:
+            self._S_c = self._to_cells(np.ones(len(self.volume)), self.volume)[1]
+        return self._S_c
+
+    @property
+    def S_p(self) -> np.ndarray:
+        """Σ_c W_cp per particle (computed on first use after :meth:`bind`)."""
+        if self._S_p is None:
+            ones_c = np.ones(int(np.prod(self.shape)))
+            self._S_p = self._to_particles(ones_c, ones_c)[1]
+        return self._S_p
 
     def _to_cells(self, val, coef):
         n = int(np.prod(self.shape))
