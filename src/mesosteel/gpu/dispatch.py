@@ -17,6 +17,7 @@ BACKENDS = ("cpu", "cuda")
 CUDA_MODELS: dict[str, str] = {
     "allen_cahn": "mesosteel.gpu.models:AllenCahnCuda",
     "martensite": "mesosteel.gpu.models:MartensiteCuda",
+    "bainite": "mesosteel.gpu.models:BainiteCuda",
     "sph": "mesosteel.gpu.sph_model:SPHCuda",
 }
 

@@ -1,26 +1,31 @@
 """CUDA variants of the phase-field models: the same model, its fields on the device.
 
-:class:`AllenCahnCuda` and :class:`MartensiteCuda` subclass the CPU models and replace
-only the time loop. Everything else (case schema, initial state, nucleation, stability
-limit, diagnostics, frames, checkpoints) is the CPU model's code working on host copies.
+:class:`AllenCahnCuda`, :class:`MartensiteCuda` and :class:`BainiteCuda` subclass the CPU
+models and replace only the time loop. Everything else (case schema, initial state,
+nucleation, stability limit, diagnostics, frames, checkpoints) is the CPU model's code
+working on host copies. They run on one rank (``distributed = False``).
 
 Residency protocol
 ------------------
-``self._where`` says which copy of the fields is current: ``"host"`` (the host arrays were
-written: push before the next step), ``"device"`` (the kernels ran: pull before the host
-is read) or ``"both"``. The host fields are properties: reading them pulls from the device
-when it is newer, so the driver's ``frame()``, ``state_arrays()``, ``check()`` and
-``diagnostics()`` copy back exactly when they are called (at output, checkpoint and check
-steps) and never in between. The methods of the CPU models that *write* the host fields
-(martensite: ``add_plate``, ``load_state_arrays``; Allen–Cahn: ``load_state_arrays``)
-mark the host current, so the next step pushes them. The martensite volume fraction
-recorded every ``analysis.record_every`` steps is counted on the device (no copy).
+Each name in ``_device_fields`` has a host and a device copy. ``_stale`` holds the names
+whose host copy is older than the device's (the kernels ran); ``_dirty`` says the host
+copies are newer (the host wrote them: push before the next step). The host fields are
+properties: reading one pulls *that* field from the device when it is stale, so the
+driver's ``frame()``, ``state_arrays()``, ``check()`` and ``diagnostics()`` copy back
+exactly the fields they read, when they are called (at output, checkpoint and check
+steps), and never in between. The methods of the CPU models that *write* the host fields
+(``add_plate``/``add_subunit``, ``load_state_arrays``) are followed by ``_where = "host"``,
+which first pulls the fields still stale (so that no stale host copy is pushed) and marks
+the host current. ``_where`` sums the state up: ``"host"`` (dirty), ``"device"`` (some
+host copy stale) or ``"both"``. The small tables named in ``_tables`` (plate parents,
+driving-force matrices, ...) are host data pushed with the fields.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..pf.allen_cahn import AllenCahn
+from ..pf.bainite import Bainite
 from ..pf.martensite import Martensite
 from ..pf.verification import bm7_source
 from .device import check_device_memory, require_cuda
@@ -36,38 +41,73 @@ class _Resident:
     """Bookkeeping of host/device copies for the names in ``_device_fields``."""
 
     _device_fields: tuple[str, ...] = ()
-    _where = "host"
+    _tables: tuple[str, ...] = ()
     _dev: dict | None = None
+    _stale: frozenset = frozenset()
+    _dirty = True
+
+    @property
+    def _where(self) -> str:
+        if self._dirty:
+            return "host"
+        return "device" if self._stale else "both"
+
+    @_where.setter
+    def _where(self, value: str) -> None:
+        if value == "host":
+            self._pull()
+            self._dirty = True
+        elif value == "device":
+            self._stale = frozenset(self._device_fields)
+            self._dirty = False
+        else:
+            raise ValueError(value)
 
     def _host_array(self, name):
-        if self._dev is not None and self._where == "device":
-            self._pull()
+        if self._dev is not None and name in self._stale:
+            self._pull((name,))
         return self._host[name]
 
     def _set_host_array(self, name, value):
         if not hasattr(self, "_host"):
             self._host = {}
         self._host[name] = value
+        self._stale = self._stale - {name}
         self._where = "host"
 
     def _push(self) -> None:
         cuda = _cuda()
-        for name in self._device_fields:
-            h = np.ascontiguousarray(self._host[name])
+        for name in self._device_fields + self._tables:
+            h = np.ascontiguousarray(self._host[name] if name in self._device_fields else getattr(self, name))
             if self._dev.get(name) is None or self._dev[name].shape != h.shape:
                 self._dev[name] = cuda.to_device(h)
             else:
                 self._dev[name].copy_to_device(h)
-        self._push_tables()
-        self._where = "both"
+        self._stale = frozenset()
+        self._dirty = False
 
-    def _push_tables(self) -> None:
-        pass
-
-    def _pull(self) -> None:
-        for name in self._device_fields:
+    def _pull(self, names=None) -> None:
+        for name in tuple(self._stale if names is None else names):
             self._dev[name].copy_to_host(self._host[name])
-        self._where = "both"
+        self._stale = self._stale - set(self._stale if names is None else names)
+
+    def _swap(self, *pairs) -> None:
+        """Exchange the device buffers of each (name, second buffer) pair after a step."""
+        d = self._dev
+        for a, b in pairs:
+            d[a], d[b] = d[b], d[a]
+
+    def _check_on_device(self, ranges: dict) -> bool:
+        """True if every field of ``ranges`` (name → (lo, hi)) is finite and within range,
+        counted on the device, and every float array held by the model on the host (the
+        tables) is finite; False means: copy back and let the CPU check name the cell."""
+        from .pf_cuda import count_bad
+
+        for name, (lo, hi) in ranges.items():
+            if count_bad(self._dev[name], lo, hi):
+                return False
+        return all(np.isfinite(a).all() for a in vars(self).values()
+                   if isinstance(a, np.ndarray) and a.dtype.kind == "f")
 
 
 def _resident(name):
@@ -84,6 +124,7 @@ class AllenCahnCuda(_Resident, AllenCahn):
     copied to the device every step (a verification case; the copy dominates there).
     """
 
+    distributed = False
     _device_fields = ("phi",)
 
     def __init__(self, case):
@@ -148,7 +189,65 @@ class AllenCahnCuda(_Resident, AllenCahn):
 # --------------------------------------------------------------------------------------
 
 
-class MartensiteCuda(_Resident, Martensite):
+class _PlateSteps(_Resident):
+    """The time loop of the plate models (martensite, bainite) with the step on the device.
+
+    The loop of :meth:`Martensite._advance` / :meth:`Bainite._advance`: record at step 0,
+    then per step: host nucleation (which may pull fields and mark the host current),
+    push if the host is current, the device step (:meth:`_device_step`), the clock, the
+    per-step host work (:meth:`_after_step`), and a record every
+    ``analysis.record_every`` steps. The simulator tests compare every model with its CPU
+    twin step for step, which catches a change of the CPU loop that this one misses.
+    """
+
+    distributed = False
+
+    def _init_device(self, per_cell: int, **extra) -> None:
+        """Check ``per_cell`` bytes per padded cell fit on the GPU, push the fields and the
+        tables, and put ``extra`` (host arrays: second buffers, constants) on the device."""
+        check_device_memory(per_cell * int(np.prod(self.grid.padded_shape)), "grid.shape",
+                            "reduce grid.shape or use run.backend = 'cpu'")
+        cuda = _cuda()
+        self._dev = {}
+        self._push()
+        for name, a in extra.items():
+            self._dev[name] = cuda.to_device(np.ascontiguousarray(a))
+        self._nclaim = cuda.to_device(np.zeros(1, dtype=np.int64))
+
+    @property
+    def claims(self) -> int:
+        """Cells that joined a plate so far (the CPU kernels' return value, summed)."""
+        return int(self._nclaim.copy_to_host()[0])
+
+    def load_state_arrays(self, arrays) -> None:
+        super().load_state_arrays(arrays)
+        self._where = "host"
+
+    def advance(self, nsteps: int) -> None:
+        rec = self.case.analysis.record_every
+        if self.step == 0 and not self.history["step"]:
+            self._record()
+        for _ in range(nsteps):
+            if self.step > 0:
+                self._nucleate(self.step)
+            if self._dirty:
+                self._push()
+            self._device_step()
+            self._where = "device"
+            self.step += 1
+            self.time += self.dt
+            self._after_step()
+            if self.step % rec == 0:
+                self._record()
+
+    def _device_step(self) -> None:
+        raise NotImplementedError
+
+    def _after_step(self) -> None:
+        pass
+
+
+class MartensiteCuda(_PlateSteps, Martensite):
     """:class:`mesosteel.pf.martensite.Martensite` stepping φ, ids and the driving force
     on the device (:func:`mesosteel.gpu.pf_cuda.martensite_step_device`).
 
@@ -159,6 +258,7 @@ class MartensiteCuda(_Resident, Martensite):
     """
 
     _device_fields = ("phi", "ids", "dforce")
+    _tables = ("parent", "Q")
     phi = _resident("phi")
     ids = _resident("ids")
     dforce = _resident("dforce")
@@ -166,79 +266,135 @@ class MartensiteCuda(_Resident, Martensite):
     def __init__(self, case):
         require_cuda()
         super().__init__(case)
-        # phi, ids, dforce and the second buffers of phi and ids (8 bytes each per cell)
-        check_device_memory(8 * 5 * int(np.prod(self.grid.padded_shape)), "grid.shape",
-                            "reduce grid.shape or use run.backend = 'cpu'")
-        cuda = _cuda()
-        self._dev = {}
-        self._push()
-        # second buffers: copies, so that their ghosts (φ 0, ids −1, never written) are set
-        self._dev["phi2"] = cuda.to_device(self._host["phi"])
-        self._dev["ids2"] = cuda.to_device(self._host["ids"])
-        self._dev["w"] = cuda.to_device(np.ascontiguousarray(self.w))
-        self._nclaim = cuda.to_device(np.zeros(1, dtype=np.int64))
-        # the CPU model's second buffers are not used by this class
-        self._phi2 = self._ids2 = None
-
-    def _push_tables(self) -> None:
-        cuda = _cuda()
-        self._dev["parent"] = cuda.to_device(self.parent)
-        self._dev["Q"] = cuda.to_device(self.Q)
-
-    @property
-    def claims(self) -> int:
-        return int(self._nclaim.copy_to_host()[0])
+        # phi, ids, dforce and the second buffers of phi and ids (8 bytes each per cell);
+        # the second buffers are copies, so that their ghosts (φ 0, ids −1, never written) are set
+        self._init_device(8 * 5, phi2=self._host["phi"], ids2=self._host["ids"], w=self.w)
+        self._phi2 = self._ids2 = None  # the CPU model's second buffers are not used
 
     def add_plate(self, centre, grain: int, variant: int) -> int:
         pid = super().add_plate(centre, grain, variant)
         self._where = "host"
         return pid
 
-    def load_state_arrays(self, arrays) -> None:
-        super().load_state_arrays(arrays)
-        self._where = "host"
-
     def check(self) -> None:
         """φ finite and within [−0.1, 1.1], driving force finite — counted on the device;
         the host tables (Q, plate data: small, written on the host) checked on the host.
         Only a failing state is copied back, for the CPU model's message naming the cell."""
-        if self._dev is None or self._where != "device":
-            return super().check()
-        from .pf_cuda import count_bad
-
-        if count_bad(self._dev["phi"], -0.1, 1.1) or count_bad(self._dev["dforce"]):
-            return super().check()
-        for name, a in vars(self).items():
-            if isinstance(a, np.ndarray) and a.dtype.kind == "f" and not np.isfinite(a).all():
-                return super().check()
+        if self._dev is None or self._dirty or not self._check_on_device(
+                {"phi": (-0.1, 1.1), "dforce": (-np.inf, np.inf)}):
+            super().check()
 
     def martensite_fraction(self) -> float:
-        if self._dev is None or self._where == "host":
+        if self._dev is None or "phi" not in self._stale:
             return super().martensite_fraction()
         from .pf_cuda import count_above
 
         return count_above(self._dev["phi"], 0.5) / self.grid.n_cells
 
-    def advance(self, nsteps: int) -> None:
+    def _device_step(self) -> None:
         from .pf_cuda import martensite_step_device
 
-        pf = self.case.phase_field
-        rec = self.case.analysis.record_every
-        if self.step == 0 and not self.history["step"]:
-            self._record()
-        d = self._dev
-        for _ in range(nsteps):
-            if self.step > 0:
-                self._nucleate(self.step)
-            if self._where == "host":
-                self._push()
-            martensite_step_device(d["phi"], d["ids"], d["phi2"], d["ids2"], d["dforce"], d["parent"], d["Q"],
-                                   self.n_grains, d["w"], self.stencil, self.a_lap, self.a_well, self.S,
-                                   pf.mobility, self.dt, pf.claim_threshold, self._nclaim)
-            d["phi"], d["phi2"] = d["phi2"], d["phi"]
-            d["ids"], d["ids2"] = d["ids2"], d["ids"]
-            self._where = "device"
-            self.step += 1
-            self.time += self.dt
-            if self.step % rec == 0:
-                self._record()
+        pf, d = self.case.phase_field, self._dev
+        martensite_step_device(d["phi"], d["ids"], d["phi2"], d["ids2"], d["dforce"], d["parent"], d["Q"],
+                               self.n_grains, d["w"], self.stencil, self.a_lap, self.a_well, self.S,
+                               pf.mobility, self.dt, pf.claim_threshold, self._nclaim)
+        self._swap(("phi", "phi2"), ("ids", "ids2"))
+
+
+# --------------------------------------------------------------------------------------
+
+
+class BainiteCuda(_PlateSteps, Bainite):
+    """:class:`mesosteel.pf.bainite.Bainite` with φ, ids, carbon and the driving force on
+    the device (:mod:`mesosteel.gpu.bainite_cuda`; the CALPHAD potentials evaluated on the
+    device, :mod:`mesosteel.gpu.thermo_cuda`).
+
+    On the host, as in the CPU model: nucleation at grain boundaries and autocatalysis
+    (they pull the fields they read: ids, φ, c; an accepted sub-unit marks the host
+    current, pushed before the next step) and the sub-unit life cycle, which needs per
+    step only the boundary-contact flags (``hit``, one int64 per id, copied back) and
+    every 50 steps the volume of each sub-unit (counted on the device); a sub-unit that
+    stops releases its untransformed cells on the device. The records every
+    ``analysis.record_every`` steps (fractions, mean compositions, total carbon) copy φ
+    and c back.
+    """
+
+    _device_fields = ("phi", "ids", "c", "dforce")
+    _tables = ("parent", "Q", "P", "active", "hit", "centre_ids")
+    phi = _resident("phi")
+    ids = _resident("ids")
+    c = _resident("c")
+    dforce = _resident("dforce")
+
+    def __init__(self, case):
+        require_cuda()
+        super().__init__(case)
+        # φ, ids, c, dforce, their second buffers (not dforce), μ, M and base ids
+        self._init_device(8 * 10, phi2=self._host["phi"], ids2=self._host["ids"], c2=self._c2, mu=self._mu,
+                          mob=self._mob, w=self.w, base_ids=self.base_ids, Qa=self.Qa, Pa=self.db.bcc,
+                          Qg=self.Qg, Pg=self.db.fcc)
+        self._phi2 = self._ids2 = self._c2 = self._mu = self._mob = None  # on the device only
+
+    def add_subunit(self, centre, grain: int, variant: int, sheaf: int | None = None) -> int:
+        pid = super().add_subunit(centre, grain, variant, sheaf)
+        self._where = "host"
+        return pid
+
+    def load_state_arrays(self, arrays) -> None:
+        super().load_state_arrays(arrays)
+        if self._dev is not None:
+            self._dev["base_ids"].copy_to_device(np.ascontiguousarray(self.base_ids))
+
+    def check(self) -> None:
+        """φ within [−0.1, 1.1], c within [−1e-6, 1], all finite — counted on the device;
+        the host tables checked on the host; a failing state is copied back for the CPU
+        model's message."""
+        if self._dev is None or self._dirty or not self._check_on_device(
+                {"phi": (-0.1, 1.1), "c": (-1e-6, 1.0), "dforce": (-np.inf, np.inf)}):
+            super().check()
+
+    def _device_step(self) -> None:
+        from .bainite_cuda import bainite_phi_step_device, carbon_potential_device, carbon_update_device
+        from .grid_cuda import fill_ghosts_device
+
+        pf, cb, d, g = self.case.phase_field, self.case.carbon, self._dev, self.cgrid
+        bainite_phi_step_device(d["phi"], d["ids"], d["c"], d["phi2"], d["ids2"], d["dforce"], d["parent"], d["Q"],
+                                d["P"], d["active"], d["hit"], d["centre_ids"],
+                                self.case.subunits.boundary_clearance_cells**2, self.n_grains, d["w"], self.a_lap,
+                                self.a_well, self.S, pf.mobility, self.dt, pf.claim_threshold, d["Qa"], d["Pa"],
+                                d["Qg"], d["Pg"], self.vm, self.E, self.xlo, self.xhi, self._nclaim)
+        # carbon with the φ of the start of the step (explicit Euler for both)
+        carbon_potential_device(d["phi"], d["c"], d["mu"], d["mob"], d["Qa"], d["Pa"], d["Qg"], d["Pg"],
+                                1 if cb.mobility == "constant" else 0, float(cb.constant_mobility or 0.0),
+                                self.D_a, self.D_g, self.RT, self.xlo, self.xhi, self.fast_mu)
+        fill_ghosts_device(d["mu"], g.codes, g.lo, g.hi)
+        fill_ghosts_device(d["mob"], g.codes, g.lo, g.hi)
+        carbon_update_device(d["c"], d["mu"], d["mob"], d["c2"], self.dt / self.dx**2)
+        self._swap(("phi", "phi2"), ("ids", "ids2"), ("c", "c2"))
+
+    def _after_step(self) -> None:
+        """The sub-unit life cycle of :meth:`Bainite._advance` (stop after
+        ``subunits.lifetime_steps``, at a grain boundary, or a dissolved nucleus after 50
+        steps; release of the stopped sub-units' untransformed cells)."""
+        n = self.n_plates
+        if not n:
+            return
+        from .bainite_cuda import plate_volumes_device, release_device
+
+        sub, d = self.case.subunits, self._dev
+        first = self.n_grains + 1
+        d["hit"].copy_to_host(self.hit)
+        act = self.active[first:first + n]
+        age = self.step - self.plate_step[:n]
+        stop = (act == 1) & ((age >= sub.lifetime_steps) |
+                             ((self.hit[first:first + n] == 1) if sub.stop_at_boundary else False))
+        if self.step % 50 == 0:
+            vol = plate_volumes_device(d["phi"], d["ids"], first, n)
+            stop |= (act == 1) & (age >= 50) & (vol == 0)
+        if stop.any():
+            act[stop] = 0
+            self.plate_stop[:n][stop] = self.step
+            flags = np.zeros(self.active.shape[0], dtype=np.int64)
+            flags[first + np.flatnonzero(stop)] = 1
+            release_device(d["phi"], d["ids"], d["base_ids"], _cuda().to_device(flags))
+            d["active"].copy_to_device(self.active)

@@ -1,0 +1,80 @@
+"""CUDA device twins of the scalar thermodynamic kernels (no second copy of the formulas).
+
+The bainite kernels on the device need the CALPHAD chemical potentials and Gibbs energies
+of :mod:`mesosteel.thermo.kernels` (and the scalar helpers of
+:mod:`mesosteel.pf.bainite_kernel` built on them) per cell. Instead of porting those
+functions, :func:`device_twin` compiles the *same Python source* for the CUDA target: it
+takes the ``py_func`` of a CPU ``@njit`` function, rebinds the ``@njit`` functions it calls
+(directly or as attributes of a module, ``TK.g_mu_d2_fixed_T``) to their own device twins,
+recursively, and wraps the result with ``cuda.jit(device=True, inline="always")``. A fix in
+the thermodynamic kernels therefore reaches the GPU path unchanged.
+
+Inlining at the Numba IR level (``inline="always"``) keeps every twin inside the kernel
+that calls it: no separate device function is compiled, so the PTX check needs no GPU
+driver (a non-inlined device function is compiled for the compute capability of the
+current device), and the simulator runs the twins as plain Python on the simulator's
+arrays (the CPU dispatchers cannot take them).
+
+The twins exported here are the ones the bainite kernels call (:mod:`.bainite_cuda`).
+"""
+from __future__ import annotations
+
+import types
+
+from numba import cuda
+from numba.core.dispatcher import Dispatcher
+
+from ..pf import bainite_kernel as BK
+from ..thermo import kernels as TK
+
+_TWINS: dict[int, object] = {}
+
+
+def _retarget_module(mod: types.ModuleType, names) -> types.ModuleType:
+    """A stand-in for module ``mod`` whose attributes ``names`` are device twins (the
+    ``@njit`` ones) or the module's own values (constants)."""
+    out = types.ModuleType(f"{mod.__name__}[cuda]")
+    for n in names:
+        if hasattr(mod, n):
+            v = getattr(mod, n)
+            setattr(out, n, device_twin(v) if isinstance(v, Dispatcher) else v)
+    return out
+
+
+def device_twin(fn):
+    """The CUDA device function compiled from the Python source of the CPU ``@njit``
+    function ``fn`` (see the module docstring); cached, so each function has one twin."""
+    if not isinstance(fn, Dispatcher):
+        raise TypeError(f"{fn!r} is not a Numba @njit function")
+    key = id(fn)
+    if key in _TWINS:
+        return _TWINS[key]
+    py = fn.py_func
+    names = py.__code__.co_names
+    g = dict(py.__globals__)
+    for n in names:
+        v = g.get(n)
+        if isinstance(v, Dispatcher):
+            g[n] = device_twin(v)
+        elif isinstance(v, types.ModuleType) and v.__name__.startswith("mesosteel."):
+            g[n] = _retarget_module(v, names)
+    f = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
+    f.__doc__ = py.__doc__
+    f.__qualname__ = py.__qualname__ + "[cuda]"
+    twin = cuda.jit(device=True, inline="always")(f)
+    _TWINS[key] = twin
+    return twin
+
+
+#: ΔG = G_α − G_γ [J per mole of atoms] (:func:`mesosteel.pf.bainite_kernel.delta_g_atoms`)
+delta_g_atoms = device_twin(BK.delta_g_atoms)
+#: K(c, T) [J/m³] (:func:`mesosteel.thermo.kernels.driving_force_density_fixed_T`)
+driving_force_density = device_twin(TK.driving_force_density_fixed_T)
+#: μ_C of one phase [J/mol] (``mesosteel.pf.bainite_kernel._mu``: folded or general kernel)
+mu_c = device_twin(BK._mu)
+#: h(φ), clip, harmonic mean of two mobilities (:mod:`mesosteel.pf.bainite_kernel`)
+interp_h = device_twin(BK._h)
+clip = device_twin(BK._clip)
+harmonic_mean = device_twin(BK._hm)
+
+__all__ = ["device_twin", "delta_g_atoms", "driving_force_density", "mu_c", "interp_h", "clip", "harmonic_mean"]
