@@ -33,6 +33,7 @@ f, i, b = 1.0, 1, True
 
 
 def _kernels():
+    from mesosteel.gpu import bainite_cuda as BC
     from mesosteel.gpu import grid_cuda as G
     from mesosteel.gpu import pf_cuda as P
     from mesosteel.gpu import sph_cuda as S
@@ -43,6 +44,12 @@ def _kernels():
         ("allen_cahn", P._allen_cahn, (F3, F3, f, f, f, f, f, f, f, F3, b)),
         ("martensite", P._martensite, (F3, I3, F3, I3, F3, I1, F2, i, F3, i, f, f, f, f, f, f, I1)),
         ("count_above", P._count_above, (F3, f, I1)), ("count_bad", P._count_bad, (F3, f, f, I1)),
+        # bainite: the CALPHAD functions are inlined device twins (mesosteel.gpu.thermo_cuda)
+        ("bainite_phi", BC._phi_step, (F3, I3, F3, F3, I3, F3, I1, F2, F2, I1, I1, F2, f, i, F3, f, f, f, f, f, f,
+                                       F1, F1, F1, F1, f, f, f, f, I1)),
+        ("carbon_potential", BC._carbon_potential, (F3, F3, F3, F3, F1, F1, F1, F1, i, f, f, f, f, f, f, b)),
+        ("carbon_update", BC._carbon_update, (F3, F3, F3, F3, f)),
+        ("plate_volumes", BC._plate_volumes, (F3, I3, i, I1)), ("release", BC._release, (F3, I3, I3, I1)),
         ("bounds", S._bounds, (F2, i, F1, F1)),
         ("cell_ids", S._cell_ids, (F2, f, f, f, f, f, f, i, i, i, I1, I1)),
         ("scan_chunks", S._scan_chunks, (I1, i, i, I1)), ("scan_parts", S._scan_parts, (I1,)),
@@ -76,7 +83,21 @@ def _nvvm_problem():
     return None
 
 
+def _stand_in_device() -> None:
+    """Device functions that are not inlined (the CALPHAD twins of mesosteel.gpu.thermo_cuda)
+    are compiled for the compute capability of the current device, which needs a GPU
+    driver; stand in a device of cc 8.0, the target of this check."""
+    from numba.cuda import dispatcher
+
+    class _CC80:
+        compute_capability = (8, 0)
+
+    if hasattr(dispatcher, "get_current_device"):
+        dispatcher.get_current_device = _CC80
+
+
 def main() -> int:
+    _stand_in_device()
     why = _nvvm_problem()
     if why:
         print(why)

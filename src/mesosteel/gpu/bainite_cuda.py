@@ -149,13 +149,20 @@ def _carbon_potential(phi, c, mu, mob, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, R
     i = t // (nz * ny) + 1
     x = TC.clip(c[i, j, k], xlo, xhi)
     h = TC.interp_h(phi[i, j, k])
-    # a phase of weight 0 is not evaluated (most cells are one phase)
+    # a phase of weight 0 is not evaluated (most cells are one phase); one call site per
+    # phase keeps the inlined thermodynamics small
+    ua = 0.0
+    ug = 0.0
+    if h != 0.0:
+        ua = TC.mu_c(Qa, Pa, x, fast)
+    if h != 1.0:
+        ug = TC.mu_c(Qg, Pg, x, fast)
     if h == 0.0:
-        mu[i, j, k] = TC.mu_c(Qg, Pg, x, fast)
+        mu[i, j, k] = ug
     elif h == 1.0:
-        mu[i, j, k] = TC.mu_c(Qa, Pa, x, fast)
+        mu[i, j, k] = ua
     else:
-        mu[i, j, k] = h * TC.mu_c(Qa, Pa, x, fast) + (1.0 - h) * TC.mu_c(Qg, Pg, x, fast)
+        mu[i, j, k] = h * ua + (1.0 - h) * ug
     if constant == 1:
         mob[i, j, k] = Mc
     else:

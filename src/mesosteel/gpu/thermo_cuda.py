@@ -6,14 +6,17 @@ of :mod:`mesosteel.thermo.kernels` (and the scalar helpers of
 functions, :func:`device_twin` compiles the *same Python source* for the CUDA target: it
 takes the ``py_func`` of a CPU ``@njit`` function, rebinds the ``@njit`` functions it calls
 (directly or as attributes of a module, ``TK.g_mu_d2_fixed_T``) to their own device twins,
-recursively, and wraps the result with ``cuda.jit(device=True, inline="always")``. A fix in
-the thermodynamic kernels therefore reaches the GPU path unchanged.
+recursively, and wraps the result with ``cuda.jit(device=True)``. A fix in the
+thermodynamic kernels therefore reaches the GPU path unchanged.
 
-Inlining at the Numba IR level (``inline="always"``) keeps every twin inside the kernel
-that calls it: no separate device function is compiled, so the PTX check needs no GPU
-driver (a non-inlined device function is compiled for the compute capability of the
-current device), and the simulator runs the twins as plain Python on the simulator's
-arrays (the CPU dispatchers cannot take them).
+Each twin keeps the inlining choice of its CPU function: the small helpers of
+:mod:`mesosteel.pf.bainite_kernel` (``inline="always"``) are inlined at the Numba IR level,
+the CALPHAD functions are separate device functions that NVVM inlines as it sees fit
+(inlining the whole chain at the IR level into every call site compiled six times slower).
+A separate device function is compiled for the compute capability of the current device,
+so ``tests/gpu/ptx_check.py`` names one (8.0) where there is no GPU. In the simulator the
+twins run as plain Python on the simulator's arrays, which the CPU dispatchers could not
+take.
 
 The twins exported here are the ones the bainite kernels call (:mod:`.bainite_cuda`).
 """
@@ -61,7 +64,7 @@ def device_twin(fn):
     f = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
     f.__doc__ = py.__doc__
     f.__qualname__ = py.__qualname__ + "[cuda]"
-    twin = cuda.jit(device=True, inline="always")(f)
+    twin = cuda.jit(device=True, inline=fn.targetoptions.get("inline", "never"))(f)
     _TWINS[key] = twin
     return twin
 
