@@ -7,12 +7,26 @@ from mesosteel.errors import CaseError
 from mesosteel.gpu import cuda_status, model_class
 from mesosteel.gpu.device import peak_bandwidth
 from mesosteel.pf.allen_cahn import AllenCahn
+from mesosteel.pf.bainite import Bainite
 from mesosteel.pf.martensite import Martensite
 
 
 def test_cpu_backend_is_the_registered_model():
     assert model_class("allen_cahn", "cpu") is AllenCahn
     assert model_class("martensite", "cpu") is Martensite
+    assert model_class("bainite", "cpu") is Bainite
+
+
+def test_cuda_models_run_on_one_rank():
+    """The CUDA classes override the CPU models' distributed flag (the driver refuses
+    mpiexec/--ranks for them before building anything)."""
+    pytest.importorskip("numba_cuda")
+    from mesosteel.gpu import CUDA_MODELS
+    from mesosteel.gpu.dispatch import _load
+
+    assert {"allen_cahn", "martensite", "bainite", "sph"} <= set(CUDA_MODELS)
+    for name in CUDA_MODELS:
+        assert _load(name).distributed is False, name
 
 
 def test_unknown_backend_and_model_without_cuda_path_are_case_errors():
@@ -37,10 +51,7 @@ def test_peak_bandwidth_from_attributes():
     assert peak_bandwidth(1_215_000, 5120) / 1e9 == pytest.approx(1555, abs=1)
 
 
-def test_benchmark_without_gpu_says_why(capsys):
-    ok, why = cuda_status()
-    if ok:
-        pytest.skip(f"CUDA usable here ({why})")
+def _benchmark():
     import importlib.util
     from pathlib import Path
 
@@ -48,5 +59,24 @@ def test_benchmark_without_gpu_says_why(capsys):
     spec = importlib.util.spec_from_file_location("bench_gpu", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    assert mod.main([]) == 2
+    return mod
+
+
+def test_benchmark_without_gpu_says_why(capsys):
+    ok, why = cuda_status()
+    if ok:
+        pytest.skip(f"CUDA usable here ({why})")
+    assert _benchmark().main([]) == 2
     assert "cannot run" in capsys.readouterr().err
+
+
+def test_benchmark_cpu_half_runs_anywhere(tmp_path):
+    """--cpu-only: the three CPU problems at tiny size, without importing numba.cuda
+    (timings are not checked)."""
+    import json
+
+    out = tmp_path / "cpu.json"
+    assert _benchmark().main(["--tiny", "--cpu-only", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())["results"]
+    assert [r["problem"].split()[0] for r in res][:2] == ["martensite", "bainite"]
+    assert all(r["cpu_rate"] > 0 for r in res)

@@ -45,6 +45,11 @@ def model_class(name: str, backend: str = "cpu"):
         raise CaseError(f"run.backend = 'cuda': model {name!r} has no CUDA path yet (CUDA: "
                         f"{sorted(CUDA_MODELS)}); use run.backend = 'cpu'")
     require_cuda()
+    return _load(name)
+
+
+def _load(name: str):
+    """The CUDA class of model ``name`` (imports numba.cuda; no check that CUDA can run)."""
     module, _, attr = CUDA_MODELS[name].partition(":")
     return getattr(importlib.import_module(module), attr)
 

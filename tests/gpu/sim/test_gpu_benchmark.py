@@ -18,5 +18,6 @@ def test_benchmark_tiny(tmp_path):
     res = json.loads(out.read_text())["results"]
     assert res and all(r["agree"] for r in res)
     assert res[0]["cells"] == 1000 and res[0]["bytes_per_step"] == 40 * 1000
+    assert res[1]["problem"].startswith("bainite") and res[1]["bytes_per_step"] == 8 * 14 * 1000
     for r in res:
         assert r["gpu_rate"] > 0 and r["cpu_rate"] > 0
