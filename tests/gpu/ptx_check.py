@@ -42,6 +42,8 @@ def _kernels():
     yield from [
         ("fill_x", G._fill_x, (F3, i, f, f)), ("fill_y", G._fill_y, (F3, i, f, f)), ("fill_z", G._fill_z, (F3, i, f, f)),
         ("allen_cahn", P._allen_cahn, (F3, F3, f, f, f, f, f, f, f, F3, b)),
+        ("cahn_hilliard_mu", P._cahn_hilliard_mu, (F3, F3, f, f, f, f, f)),
+        ("cahn_hilliard_update", P._cahn_hilliard_update, (F3, F3, f, f)),
         ("martensite", P._martensite, (F3, I3, F3, I3, F3, I1, F2, i, F3, i, f, f, f, f, f, f, I1)),
         ("count_above", P._count_above, (F3, f, I1)), ("count_bad", P._count_bad, (F3, f, f, I1)),
         # bainite: the CALPHAD functions are inlined device twins (mesosteel.gpu.thermo_cuda)

@@ -24,7 +24,7 @@ def test_cuda_models_run_on_one_rank():
     from mesosteel.gpu import CUDA_MODELS
     from mesosteel.gpu.dispatch import _load
 
-    assert {"allen_cahn", "martensite", "bainite", "sph"} <= set(CUDA_MODELS)
+    assert {"allen_cahn", "cahn_hilliard", "martensite", "bainite", "sph"} <= set(CUDA_MODELS)
     for name in CUDA_MODELS:
         assert _load(name).distributed is False, name
 
@@ -32,8 +32,8 @@ def test_cuda_models_run_on_one_rank():
 def test_unknown_backend_and_model_without_cuda_path_are_case_errors():
     with pytest.raises(CaseError, match="run.backend = 'gpu'"):
         model_class("allen_cahn", "gpu")
-    with pytest.raises(CaseError, match="cahn_hilliard.*no CUDA path"):
-        model_class("cahn_hilliard", "cuda")
+    with pytest.raises(CaseError, match="solidification.*no CUDA path"):
+        model_class("solidification", "cuda")
 
 
 def test_cuda_backend_without_device_says_why():

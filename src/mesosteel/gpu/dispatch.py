@@ -16,6 +16,7 @@ BACKENDS = ("cpu", "cuda")
 #: models with a CUDA path: case-file name → "module:class"
 CUDA_MODELS: dict[str, str] = {
     "allen_cahn": "mesosteel.gpu.models:AllenCahnCuda",
+    "cahn_hilliard": "mesosteel.gpu.models:CahnHilliardCuda",
     "martensite": "mesosteel.gpu.models:MartensiteCuda",
     "bainite": "mesosteel.gpu.models:BainiteCuda",
     "sph": "mesosteel.gpu.sph_model:SPHCuda",

@@ -1,7 +1,7 @@
 """CUDA variants of the phase-field models: the same model, its fields on the device.
 
-:class:`AllenCahnCuda`, :class:`MartensiteCuda` and :class:`BainiteCuda` subclass the CPU
-models and replace only the time loop. Everything else (case schema, initial state,
+:class:`AllenCahnCuda`, :class:`CahnHilliardCuda`, :class:`MartensiteCuda` and
+:class:`BainiteCuda` subclass the CPU models and replace only the time loop. Everything else (case schema, initial state,
 nucleation, stability limit, diagnostics, frames, checkpoints) is the CPU model's code
 working on host copies. They run on one rank (``distributed = False``).
 
@@ -26,6 +26,7 @@ import numpy as np
 
 from ..pf.allen_cahn import AllenCahn
 from ..pf.bainite import Bainite
+from ..pf.cahn_hilliard import CahnHilliard
 from ..pf.martensite import Martensite
 from ..pf.verification import bm7_source
 from .device import check_device_memory, require_cuda
@@ -62,6 +63,18 @@ class _Resident:
             self._dirty = False
         else:
             raise ValueError(value)
+
+    def _init_device(self, per_cell: int, extra_bytes: int = 0, **arrays) -> None:
+        """Check that ``per_cell`` bytes per padded cell plus ``extra_bytes`` fit on the GPU,
+        push the fields and tables, and put ``arrays`` (host arrays: second buffers,
+        constants) on the device."""
+        check_device_memory(per_cell * int(np.prod(self.grid.padded_shape)) + extra_bytes, "grid.shape",
+                            "reduce grid.shape or use run.backend = 'cpu'")
+        cuda = _cuda()
+        self._dev = {}
+        self._push()
+        for name, a in arrays.items():
+            self._dev[name] = cuda.to_device(np.ascontiguousarray(a))
 
     def _host_array(self, name):
         if self._dev is not None and name in self._stale:
@@ -117,36 +130,20 @@ def _resident(name):
 # --------------------------------------------------------------------------------------
 
 
-class AllenCahnCuda(_Resident, AllenCahn):
-    """:class:`mesosteel.pf.allen_cahn.AllenCahn` stepping ``phi`` on the device.
-
-    With ``allen_cahn.source = "pfhub_bm7"`` the source term is evaluated on the host and
-    copied to the device every step (a verification case; the copy dominates there).
-    """
+class _GridFields(_Resident):
+    """A :class:`mesosteel.pf.base.GridModel` whose ``self.fields`` (name → padded array)
+    are the resident fields: a dict of the host copies, pulled when read."""
 
     distributed = False
-    _device_fields = ("phi",)
 
-    def __init__(self, case):
-        require_cuda()
-        super().__init__(case)
-        check_device_memory(8 * (2 * int(np.prod(self.grid.padded_shape)) + self._src.size), "grid.shape",
-                            "reduce grid.shape or use run.backend = 'cpu'")
-        self._dev = {}
-        self._push()
-        cuda = _cuda()
-        self._dev["buf"] = cuda.to_device(self._host["phi"])  # defined ghosts before the first fill
-        self._dev["src"] = cuda.to_device(self._src)
-
-    # ``self.fields`` of the CPU model is a dict {"phi": array}; keep it a dict whose
-    # "phi" entry is the resident host copy
     @property
     def fields(self):
-        return {"phi": self._host_array("phi")}
+        return {n: self._host_array(n) for n in self._device_fields}
 
     @fields.setter
     def fields(self, value):
-        self._set_host_array("phi", value["phi"])
+        for n in self._device_fields:
+            self._set_host_array(n, value[n])
 
     def load_state_arrays(self, arrays) -> None:
         super().load_state_arrays(arrays)
@@ -155,12 +152,25 @@ class AllenCahnCuda(_Resident, AllenCahn):
     def check(self) -> None:
         """NaN/Inf check on the device; only a failing state is copied back (so that the
         CPU model's check names the cell)."""
-        if self._where == "device":
-            from .pf_cuda import count_bad
+        if self._dev is None or self._dirty or not self._check_on_device(
+                {n: (-np.inf, np.inf) for n in self._device_fields}):
+            super().check()
 
-            if count_bad(self._dev["phi"]) == 0:
-                return
-        super().check()
+
+class AllenCahnCuda(_GridFields, AllenCahn):
+    """:class:`mesosteel.pf.allen_cahn.AllenCahn` stepping ``phi`` on the device.
+
+    With ``allen_cahn.source = "pfhub_bm7"`` the source term is evaluated on the host and
+    copied to the device every step (a verification case; the copy dominates there).
+    """
+
+    _device_fields = ("phi",)
+
+    def __init__(self, case):
+        require_cuda()
+        super().__init__(case)
+        # the second buffer is a copy: defined ghosts before the first fill
+        self._init_device(8 * 2, self._src.nbytes, buf=self._host["phi"], src=self._src)
 
     def _advance(self, nsteps: int) -> None:
         from .grid_cuda import fill_ghosts_device
@@ -169,7 +179,7 @@ class AllenCahnCuda(_Resident, AllenCahn):
         g, p, w = self.grid, self.p, self.p.well
         inv_dx2 = 1.0 / g.spacing**2
         has_src = p.source != "none"
-        if self._where == "host":
+        if self._dirty:
             self._push()
         d = self._dev
         for _ in range(nsteps):
@@ -179,11 +189,43 @@ class AllenCahnCuda(_Resident, AllenCahn):
                 d["src"].copy_to_device(self._src)
             allen_cahn_step_device(d["phi"], d["buf"], p.mobility, p.kappa, w.height, w.a, w.b, inv_dx2,
                                    self.dt, d["src"], has_src)
-            d["phi"], d["buf"] = d["buf"], d["phi"]
+            self._swap(("phi", "buf"))
             self._where = "device"
             self.step += 1
             self.time = self.step * self.dt
         fill_ghosts_device(d["phi"], g.codes, g.lo, g.hi)
+
+
+class CahnHilliardCuda(_GridFields, CahnHilliard):
+    """:class:`mesosteel.pf.cahn_hilliard.CahnHilliard` stepping ``c`` and ``mu`` on the
+    device (:func:`mesosteel.gpu.pf_cuda.cahn_hilliard_mu_device`, ``..._update_device``);
+    the free energy and the mass at output are the CPU model's, on the host copy."""
+
+    _device_fields = ("c", "mu")
+
+    def __init__(self, case):
+        require_cuda()
+        super().__init__(case)
+        self._init_device(8 * 2)
+
+    def advance(self, nsteps: int) -> None:
+        from .grid_cuda import fill_ghosts_device
+        from .pf_cuda import cahn_hilliard_mu_device, cahn_hilliard_update_device
+
+        g, p, w = self.grid, self.p, self.p.well
+        inv_dx2 = 1.0 / g.spacing**2
+        if self._dirty:
+            self._push()
+        d = self._dev
+        for _ in range(nsteps):
+            fill_ghosts_device(d["c"], g.codes, g.lo, g.hi)
+            cahn_hilliard_mu_device(d["c"], d["mu"], p.kappa, w.height, w.a, w.b, inv_dx2)
+            fill_ghosts_device(d["mu"], g.codes, g.lo, g.hi)
+            cahn_hilliard_update_device(d["c"], d["mu"], p.mobility, inv_dx2, self.dt)
+            self._where = "device"
+            self.step += 1
+            self.time = self.step * self.dt
+        fill_ghosts_device(d["c"], g.codes, g.lo, g.hi)
 
 
 # --------------------------------------------------------------------------------------
@@ -202,17 +244,9 @@ class _PlateSteps(_Resident):
 
     distributed = False
 
-    def _init_device(self, per_cell: int, **extra) -> None:
-        """Check ``per_cell`` bytes per padded cell fit on the GPU, push the fields and the
-        tables, and put ``extra`` (host arrays: second buffers, constants) on the device."""
-        check_device_memory(per_cell * int(np.prod(self.grid.padded_shape)), "grid.shape",
-                            "reduce grid.shape or use run.backend = 'cpu'")
-        cuda = _cuda()
-        self._dev = {}
-        self._push()
-        for name, a in extra.items():
-            self._dev[name] = cuda.to_device(np.ascontiguousarray(a))
-        self._nclaim = cuda.to_device(np.zeros(1, dtype=np.int64))
+    def _init_device(self, per_cell: int, extra_bytes: int = 0, **arrays) -> None:
+        super()._init_device(per_cell, extra_bytes, **arrays)
+        self._nclaim = _cuda().to_device(np.zeros(1, dtype=np.int64))
 
     @property
     def claims(self) -> int:

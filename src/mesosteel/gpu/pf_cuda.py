@@ -6,6 +6,9 @@ rounding, and a GPU to the few ulps that fused multiply-adds change):
 
 - :func:`allen_cahn_step_device` ↔ :func:`mesosteel.pf.kernels.allen_cahn_step`
   (∂φ/∂t = −L [f'(φ) − κ∇²φ] + S, 7-point Laplacian, explicit Euler);
+- :func:`cahn_hilliard_mu_device` and :func:`cahn_hilliard_update_device` ↔
+  :func:`mesosteel.pf.kernels.cahn_hilliard_mu` and ``cahn_hilliard_update``
+  (μ = f'(c) − κ∇²c, then c ← c + Δt M ∇²μ in place: flux form, Σc conserved);
 - :func:`martensite_step_device` ↔ :func:`mesosteel.pf.martensite_kernel.step_kernel`
   (thesis Eq. 3.19 with the NOTES sign, driving force Eq. 3.31 per cell, plate ids,
   27-point isotropic or 2/7-point central stencils; grid units for the gradients as
@@ -30,20 +33,30 @@ def _dwell_d(u, W, a, b):
     return 2.0 * W * (u - a) * (b - u) * (a + b - 2.0 * u)
 
 
+@cuda.jit(device=True, inline=True)
+def _lap7(u, i, j, k, inv_dx2):
+    """7-point Laplacian, the terms in the order of ``mesosteel.pf.kernels._lap_row``."""
+    return (u[i - 1, j, k] + u[i + 1, j, k] + u[i, j - 1, k] + u[i, j + 1, k]
+            + u[i, j, k - 1] + u[i, j, k + 1] - 6.0 * u[i, j, k]) * inv_dx2
+
+
+@cuda.jit(device=True, inline=True)
+def _cell(a):
+    """(i, j, k, inside) of this thread's interior cell of the padded array ``a``."""
+    nx = a.shape[0] - 2
+    ny = a.shape[1] - 2
+    nz = a.shape[2] - 2
+    t = cuda.grid(1)
+    return t // (nz * ny) + 1, (t // nz) % ny + 1, t % nz + 1, t < nx * ny * nz
+
+
 @cuda.jit
 def _allen_cahn(phi, out, L, kappa, W, a, b, inv_dx2, dt, src, has_src):
-    nx = phi.shape[0] - 2
-    ny = phi.shape[1] - 2
-    nz = phi.shape[2] - 2
-    t = cuda.grid(1)
-    if t >= nx * ny * nz:
+    i, j, k, inside = _cell(phi)
+    if not inside:
         return
-    k = t % nz + 1
-    j = (t // nz) % ny + 1
-    i = t // (nz * ny) + 1
     p = phi[i, j, k]
-    lap = (phi[i - 1, j, k] + phi[i + 1, j, k] + phi[i, j - 1, k] + phi[i, j + 1, k]
-           + phi[i, j, k - 1] + phi[i, j, k + 1] - 6.0 * p) * inv_dx2
+    lap = _lap7(phi, i, j, k, inv_dx2)
     if has_src:
         out[i, j, k] = p + dt * (-L * (_dwell_d(p, W, a, b) - kappa * lap) + src[i - 1, j - 1, k - 1])
     else:
@@ -59,6 +72,32 @@ def allen_cahn_step_device(phi, out, L, kappa, W, a, b, inv_dx2, dt, src, has_sr
     n = (phi.shape[0] - 2) * (phi.shape[1] - 2) * (phi.shape[2] - 2)
     _allen_cahn[blocks(n), THREADS](phi, out, float(L), float(kappa), float(W), float(a), float(b),
                                     float(inv_dx2), float(dt), src, bool(has_src))
+
+
+@cuda.jit
+def _cahn_hilliard_mu(c, mu, kappa, W, a, b, inv_dx2):
+    i, j, k, inside = _cell(c)
+    if inside:
+        mu[i, j, k] = _dwell_d(c[i, j, k], W, a, b) - kappa * _lap7(c, i, j, k, inv_dx2)
+
+
+@cuda.jit
+def _cahn_hilliard_update(c, mu, f, inv_dx2):
+    i, j, k, inside = _cell(c)
+    if inside:
+        c[i, j, k] += f * _lap7(mu, i, j, k, inv_dx2)
+
+
+def cahn_hilliard_mu_device(c, mu, kappa, W, a, b, inv_dx2) -> None:
+    """μ = f'(c) − κ∇²c on the interior (device arrays, ghosts of ``c`` filled)."""
+    n = (c.shape[0] - 2) * (c.shape[1] - 2) * (c.shape[2] - 2)
+    _cahn_hilliard_mu[blocks(n), THREADS](c, mu, float(kappa), float(W), float(a), float(b), float(inv_dx2))
+
+
+def cahn_hilliard_update_device(c, mu, M, inv_dx2, dt) -> None:
+    """c ← c + Δt M ∇²μ in place (ghosts of ``mu`` filled); Δt·M formed as on the CPU."""
+    n = (c.shape[0] - 2) * (c.shape[1] - 2) * (c.shape[2] - 2)
+    _cahn_hilliard_update[blocks(n), THREADS](c, mu, float(dt) * float(M), float(inv_dx2))
 
 
 @cuda.jit(device=True, inline=True)
@@ -227,9 +266,15 @@ def bytes_per_cell_martensite() -> int:
     return 8 * 5
 
 
+def bytes_per_cell_cahn_hilliard() -> int:
+    """c read, μ written; μ read, c read and written (float64), ideal caching."""
+    return 8 * 5
+
+
 def bytes_per_cell_allen_cahn() -> int:
     """φ read once, φ_new written once (float64), ideal caching of the neighbours."""
     return 8 * 2
 
 
-__all__ = ["allen_cahn_step_device", "martensite_step_device", "count_above", "count_bad"]
+__all__ = ["allen_cahn_step_device", "cahn_hilliard_mu_device", "cahn_hilliard_update_device",
+           "martensite_step_device", "count_above", "count_bad"]

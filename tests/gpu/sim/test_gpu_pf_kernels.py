@@ -14,6 +14,7 @@ import pytest
 
 from mesosteel.config import load_case
 from mesosteel.pf.allen_cahn import AllenCahn
+from mesosteel.pf.cahn_hilliard import CahnHilliard
 from mesosteel.pf.grid import Grid
 from mesosteel.pf.martensite import Martensite
 from mesosteel.pf.verification import bm7_case
@@ -21,7 +22,7 @@ from mesosteel.pf.verification import bm7_case
 from numba import cuda  # noqa: E402  (the simulator or a GPU: see conftest)
 
 from mesosteel.gpu.grid_cuda import fill_ghosts_device
-from mesosteel.gpu.models import AllenCahnCuda, MartensiteCuda
+from mesosteel.gpu.models import AllenCahnCuda, CahnHilliardCuda, MartensiteCuda
 from mesosteel.gpu.pf_cuda import count_above
 
 TOL = 1e-12
@@ -63,6 +64,33 @@ def test_allen_cahn_cuda_matches_cpu(data):
     # diagnostics read the host copy pulled from the device
     for k, v in cpu.diagnostics().items():
         assert gpu.diagnostics()[k] == pytest.approx(v, rel=TOL, abs=TOL)
+
+
+def _ch_case(shape, boundary):
+    # PFHub BM1 parameters (W 5, a 0.3, b 0.7, M 5, kappa 2) on a tiny grid, noisy start
+    return {"model": "cahn_hilliard", "name": "t", "run": {"seed": 5},
+            "grid": {"shape": shape, "spacing": 1.0, "boundary": boundary},
+            "cahn_hilliard": {"mobility": 5.0, "kappa": 2.0, "well": {"height": 5.0, "a": 0.3, "b": 0.7}},
+            "initial": {"type": "noise", "value": 0.5, "amplitude": 0.05}}
+
+
+@pytest.mark.parametrize("data", [
+    _ch_case([8, 7, 6], "periodic"),
+    _ch_case([12, 10], {"x": "noflux", "y": "periodic"}),
+], ids=["3d-periodic", "2d-noflux-x"])
+def test_cahn_hilliard_cuda_matches_cpu(data):
+    """c and mu (ghosts included) after 4 steps, and the diagnostics (free energy, mean
+    and mass change: Σc is conserved on both, to round-off) from the pulled host copy."""
+    cpu, gpu = CahnHilliard(load_case(data)), CahnHilliardCuda(load_case(data))
+    cpu.advance(4)
+    gpu.advance(4)
+    for name in ("c", "mu"):
+        a, b = cpu.fields[name], gpu.fields[name]
+        assert np.abs(a - b).max() <= TOL * np.abs(a).max(), name
+    dc, dg = cpu.diagnostics(), gpu.diagnostics()
+    assert abs(dg["mass_rel_change"]) < 1e-13  # conservation on the device path itself
+    for k, v in dc.items():
+        assert dg[k] == pytest.approx(v, rel=TOL, abs=TOL), k
 
 
 def _martensite_case(stencil="isotropic"):
@@ -127,6 +155,7 @@ def test_dispatch_picks_the_cuda_models():
 
     assert model_class("martensite", "cuda") is MartensiteCuda
     assert model_class("allen_cahn", "cuda") is AllenCahnCuda
+    assert model_class("cahn_hilliard", "cuda") is CahnHilliardCuda
 
 
 def test_driver_run_with_backend_cuda(tmp_path):
