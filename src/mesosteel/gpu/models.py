@@ -27,6 +27,7 @@ import numpy as np
 from ..pf.allen_cahn import AllenCahn
 from ..pf.bainite import Bainite
 from ..pf.cahn_hilliard import CahnHilliard
+from ..pf.grid import Grid
 from ..pf.martensite import Martensite
 from ..pf.verification import bm7_source
 from .device import check_device_memory, require_cuda
@@ -363,10 +364,14 @@ class BainiteCuda(_PlateSteps, Bainite):
     def __init__(self, case):
         require_cuda()
         super().__init__(case)
-        # φ, ids, c, dforce, their second buffers (not dforce), μ, M and base ids
-        self._init_device(8 * 10, phi2=self._host["phi"], ids2=self._host["ids"], c2=self._c2, mu=self._mu,
-                          mob=self._mob, w=self.w, base_ids=self.base_ids, Qa=self.Qa, Pa=self.db.bcc,
+        # φ, ids, c, dforce, their second buffers (not dforce), μ, M and base ids; second
+        # buffers are copies (ghosts set), μ and M start at 0 as on the CPU
+        zero = self.grid.zeros()
+        self._init_device(8 * 10, phi2=self._host["phi"], ids2=self._host["ids"], c2=self._host["c"], mu=zero,
+                          mob=zero, w=self.w, base_ids=self.base_ids, Qa=self.Qa, Pa=self.db.bcc,
                           Qg=self.Qg, Pg=self.db.fcc)
+        # the ghost conditions of μ and M (carbon.boundary), from the case
+        self._carbon_bc = Grid(case.grid.shape, self.dx, case.carbon.boundary)
         self._phi2 = self._ids2 = self._c2 = self._mu = self._mob = None  # on the device only
 
     def add_subunit(self, centre, grain: int, variant: int, sheaf: int | None = None) -> int:
@@ -391,7 +396,7 @@ class BainiteCuda(_PlateSteps, Bainite):
         from .bainite_cuda import bainite_phi_step_device, carbon_potential_device, carbon_update_device
         from .grid_cuda import fill_ghosts_device
 
-        pf, cb, d, g = self.case.phase_field, self.case.carbon, self._dev, self.cgrid
+        pf, cb, d, g = self.case.phase_field, self.case.carbon, self._dev, self._carbon_bc
         bainite_phi_step_device(d["phi"], d["ids"], d["c"], d["phi2"], d["ids2"], d["dforce"], d["parent"], d["Q"],
                                 d["P"], d["active"], d["hit"], d["centre_ids"],
                                 self.case.subunits.boundary_clearance_cells**2, self.n_grains, d["w"], self.a_lap,
