@@ -27,6 +27,7 @@ from numba import cuda
 
 from . import thermo_cuda as TC
 from .grid_cuda import THREADS, blocks
+from .pf_cuda import interior_cell
 
 
 def _n_interior(a) -> int:
@@ -37,15 +38,9 @@ def _n_interior(a) -> int:
 def _phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, centre, hit_r2,
               n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa, Qg, Pg, vm, e_stored,
               xlo, xhi, nclaim):
-    nx = phi.shape[0] - 2
-    ny = phi.shape[1] - 2
-    nz = phi.shape[2] - 2
-    t = cuda.grid(1)
-    if t >= nx * ny * nz:
+    i, j, k, inside = interior_cell(phi)
+    if not inside:
         return
-    k = t % nz + 1
-    j = (t // nz) % ny + 1
-    i = t // (nz * ny) + 1
     a = ids[i, j, k]
     p0 = phi[i, j, k]
     if a >= 1 and a <= n_grains:
@@ -138,15 +133,9 @@ def bainite_phi_step_device(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P
 
 @cuda.jit
 def _carbon_potential(phi, c, mu, mob, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, RT, xlo, xhi, fast):
-    nx = c.shape[0] - 2
-    ny = c.shape[1] - 2
-    nz = c.shape[2] - 2
-    t = cuda.grid(1)
-    if t >= nx * ny * nz:
+    i, j, k, inside = interior_cell(c)
+    if not inside:
         return
-    k = t % nz + 1
-    j = (t // nz) % ny + 1
-    i = t // (nz * ny) + 1
     x = TC.clip(c[i, j, k], xlo, xhi)
     h = TC.interp_h(phi[i, j, k])
     # a phase of weight 0 is not evaluated (most cells are one phase); one call site per
@@ -179,15 +168,9 @@ def carbon_potential_device(phi, c, mu, mob, Qa, Pa, Qg, Pg, constant, Mc, D_a, 
 
 @cuda.jit
 def _carbon_update(c, mu, mob, c_new, coef):
-    nx = c.shape[0] - 2
-    ny = c.shape[1] - 2
-    nz = c.shape[2] - 2
-    t = cuda.grid(1)
-    if t >= nx * ny * nz:
+    i, j, k, inside = interior_cell(c)
+    if not inside:
         return
-    k = t % nz + 1
-    j = (t // nz) % ny + 1
-    i = t // (nz * ny) + 1
     m0 = mob[i, j, k]
     u0 = mu[i, j, k]
     s = (TC.harmonic_mean(m0, mob[i + 1, j, k]) * (mu[i + 1, j, k] - u0)
@@ -234,15 +217,9 @@ def plate_volumes_device(phi, ids, first: int, n: int) -> np.ndarray:
 
 @cuda.jit
 def _release(phi, ids, base_ids, stopped):
-    nx = phi.shape[0] - 2
-    ny = phi.shape[1] - 2
-    nz = phi.shape[2] - 2
-    t = cuda.grid(1)
-    if t >= nx * ny * nz:
+    i, j, k, inside = interior_cell(phi)
+    if not inside:
         return
-    k = t % nz + 1
-    j = (t // nz) % ny + 1
-    i = t // (nz * ny) + 1
     a = ids[i, j, k]
     if a >= 0 and a < stopped.shape[0]:
         if stopped[a] == 1 and phi[i, j, k] <= 0.5:

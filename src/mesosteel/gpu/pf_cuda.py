@@ -41,7 +41,7 @@ def _lap7(u, i, j, k, inv_dx2):
 
 
 @cuda.jit(device=True, inline=True)
-def _cell(a):
+def interior_cell(a):
     """(i, j, k, inside) of this thread's interior cell of the padded array ``a``."""
     nx = a.shape[0] - 2
     ny = a.shape[1] - 2
@@ -52,7 +52,7 @@ def _cell(a):
 
 @cuda.jit
 def _allen_cahn(phi, out, L, kappa, W, a, b, inv_dx2, dt, src, has_src):
-    i, j, k, inside = _cell(phi)
+    i, j, k, inside = interior_cell(phi)
     if not inside:
         return
     p = phi[i, j, k]
@@ -76,14 +76,14 @@ def allen_cahn_step_device(phi, out, L, kappa, W, a, b, inv_dx2, dt, src, has_sr
 
 @cuda.jit
 def _cahn_hilliard_mu(c, mu, kappa, W, a, b, inv_dx2):
-    i, j, k, inside = _cell(c)
+    i, j, k, inside = interior_cell(c)
     if inside:
         mu[i, j, k] = _dwell_d(c[i, j, k], W, a, b) - kappa * _lap7(c, i, j, k, inv_dx2)
 
 
 @cuda.jit
 def _cahn_hilliard_update(c, mu, f, inv_dx2):
-    i, j, k, inside = _cell(c)
+    i, j, k, inside = interior_cell(c)
     if inside:
         c[i, j, k] += f * _lap7(mu, i, j, k, inv_dx2)
 
@@ -113,15 +113,9 @@ def _masked(phi, ids, i, j, k, a):
 @cuda.jit
 def _martensite(phi, ids, phi_new, ids_new, dforce, parent, Q, n_grains, w,
                 stencil, a_lap, a_well, scale, mobility, dt, claim, nclaim):
-    nx = phi.shape[0] - 2
-    ny = phi.shape[1] - 2
-    nz = phi.shape[2] - 2
-    t = cuda.grid(1)
-    if t >= nx * ny * nz:
+    i, j, k, inside = interior_cell(phi)
+    if not inside:
         return
-    k = t % nz + 1
-    j = (t // nz) % ny + 1
-    i = t // (nz * ny) + 1
     a = ids[i, j, k]
     p0 = phi[i, j, k]
     if a >= 1 and a <= n_grains:
