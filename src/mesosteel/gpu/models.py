@@ -1,9 +1,9 @@
 """CUDA variants of the phase-field models: the same model, its fields on the device.
 
 :class:`AllenCahnCuda`, :class:`CahnHilliardCuda`, :class:`MartensiteCuda` and
-:class:`BainiteCuda` subclass the CPU models and replace only the time loop. Everything else (case schema, initial state,
-nucleation, stability limit, diagnostics, frames, checkpoints) is the CPU model's code
-working on host copies. They run on one rank (``distributed = False``).
+:class:`BainiteCuda` subclass the CPU models and replace only the time loop. Everything
+else (case schema, initial state, nucleation, stability limit, diagnostics, frames,
+checkpoints) is the CPU model's code working on host copies. They run on one rank (``distributed = False``).
 
 Residency protocol
 ------------------
@@ -77,6 +77,11 @@ class _Resident:
         for name, a in arrays.items():
             self._dev[name] = cuda.to_device(np.ascontiguousarray(a))
 
+    def load_state_arrays(self, arrays) -> None:
+        """The CPU model's restore writes the host copies: push them before the next step."""
+        super().load_state_arrays(arrays)
+        self._where = "host"
+
     def _host_array(self, name):
         if self._dev is not None and name in self._stale:
             self._pull((name,))
@@ -146,10 +151,6 @@ class _GridFields(_Resident):
         for n in self._device_fields:
             self._set_host_array(n, value[n])
 
-    def load_state_arrays(self, arrays) -> None:
-        super().load_state_arrays(arrays)
-        self._where = "host"
-
     def check(self) -> None:
         """NaN/Inf check on the device; only a failing state is copied back (so that the
         CPU model's check names the cell)."""
@@ -172,6 +173,7 @@ class AllenCahnCuda(_GridFields, AllenCahn):
         super().__init__(case)
         # the second buffer is a copy: defined ghosts before the first fill
         self._init_device(8 * 2, self._src.nbytes, buf=self._host["phi"], src=self._src)
+        self._buf = None  # the CPU model's second buffer is not used
 
     def _advance(self, nsteps: int) -> None:
         from .grid_cuda import fill_ghosts_device
@@ -253,10 +255,6 @@ class _PlateSteps(_Resident):
     def claims(self) -> int:
         """Cells that joined a plate so far (the CPU kernels' return value, summed)."""
         return int(self._nclaim.copy_to_host()[0])
-
-    def load_state_arrays(self, arrays) -> None:
-        super().load_state_arrays(arrays)
-        self._where = "host"
 
     def advance(self, nsteps: int) -> None:
         rec = self.case.analysis.record_every
