@@ -16,7 +16,9 @@ BACKENDS = ("cpu", "cuda")
 #: models with a CUDA path: case-file name → "module:class"
 CUDA_MODELS: dict[str, str] = {
     "allen_cahn": "mesosteel.gpu.models:AllenCahnCuda",
+    "cahn_hilliard": "mesosteel.gpu.models:CahnHilliardCuda",
     "martensite": "mesosteel.gpu.models:MartensiteCuda",
+    "bainite": "mesosteel.gpu.models:BainiteCuda",
     "sph": "mesosteel.gpu.sph_model:SPHCuda",
 }
 
@@ -44,6 +46,11 @@ def model_class(name: str, backend: str = "cpu"):
         raise CaseError(f"run.backend = 'cuda': model {name!r} has no CUDA path yet (CUDA: "
                         f"{sorted(CUDA_MODELS)}); use run.backend = 'cpu'")
     require_cuda()
+    return _load(name)
+
+
+def _load(name: str):
+    """The CUDA class of model ``name`` (imports numba.cuda; no check that CUDA can run)."""
     module, _, attr = CUDA_MODELS[name].partition(":")
     return getattr(importlib.import_module(module), attr)
 
