@@ -25,7 +25,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, create_model, model_validator
 
 from ..config import CaseBase, RunConfig, StrictModel, format_validation_error
 from ..errors import CaseError, ModelRangeError
@@ -33,8 +33,7 @@ from ..model import Model, ParticleFrame
 from ..pf.grid import GridConfig
 from ..pf.solidification import FlowConfig, SeedConfig, Solidification, SolidificationCase, SolidificationParams
 from ..sph.kernels import KERNELS
-from ..sph.model import (SPH, BlockConfig, DomainConfig, FluidConfig, GravityConfig, ObstacleConfig, SPHConfig,
-                         SPHSection, VirtualConfig)
+from ..sph.model import SPH, SPHConfig
 from ..sph.particles import FIXED, FLUID
 from .transfer import Transfer
 
@@ -47,16 +46,11 @@ class PhaseFieldPart(StrictModel):
     seed: SeedConfig = Field(default_factory=SeedConfig)
 
 
-class FlowPart(StrictModel):
-    """``[flow.*]``: the SPH liquid (as in ``model = "sph"``), in grid units."""
-
-    sph: SPHSection
-    fluids: dict[str, FluidConfig] = Field(default_factory=dict, description="fluids by name")
-    domain: DomainConfig
-    block: list[BlockConfig] = Field(description="initial particle blocks")
-    obstacle: list[ObstacleConfig] = Field(default_factory=list, description="2D wall segments")
-    virtual: VirtualConfig = Field(default_factory=VirtualConfig)
-    gravity: GravityConfig | None = None
+#: ``[flow.*]``: the SPH liquid, every section of ``model = "sph"`` but the case keys
+#: (read in grid units); built from :class:`~mesosteel.sph.model.SPHConfig` so the two never drift
+FlowPart = create_model(
+    "FlowPart", __base__=StrictModel,
+    **{k: (f.annotation, f) for k, f in SPHConfig.model_fields.items() if k not in CaseBase.model_fields})
 
 
 class CouplingConfig(StrictModel):
