@@ -3,7 +3,13 @@ from __future__ import annotations
 
 
 def _cmd_sweep(args) -> int:
+    import logging
+
     from .sweep import parse_params, sweep
+
+    # dask's own INFO/WARNING lines (worker start-up, slow shutdown of busy workers) are
+    # not the user's business here; errors still show
+    logging.getLogger("distributed").setLevel(logging.ERROR)
 
     from pathlib import Path
 
