@@ -72,56 +72,56 @@ def _sep(d, length, periodic):
     return d
 
 
-@nb.njit(cache=True, inline="always")
-def _cell_centre(flat, shape, lo, dx, a):
-    # flat index of cell (i, j, k) = (i * ny + j) * nz + k ([x, y, z] C order)
-    if a == 0:
-        i = flat // (shape[1] * shape[2])
-    elif a == 1:
-        i = (flat // shape[2]) % shape[1]
-    else:
-        i = flat % shape[2]
-    return lo[a] + (i + 0.5) * dx
-
-
 # --- cell-centric sums: Σ_p (coef_p) W_cp (val_p), parallel over cells ------------------
+@nb.njit(cache=True, inline="always")
+def _bin_range(b, nb_, periodic):
+    """Bin offsets to scan around bin ``b`` of ``nb_`` (each bin once)."""
+    if periodic:
+        if nb_ >= 3:
+            return -1, 1
+        return -b, nb_ - 1 - b
+    return max(-1, -b), min(1, nb_ - 1 - b)
+
+
 @nb.njit(cache=True, parallel=True)
 def _cell_sum(val, coef, pos, start, order, lo, dx, shape, length, periodic, nbin, size, dim, code, h, out, norm):
     ncell = shape[0] * shape[1] * shape[2]
+    nyz = shape[1] * shape[2]
     for c in nb.prange(ncell):
-        xc = np.zeros(3)
-        bc = np.zeros(3, dtype=np.int64)
-        for a in range(dim):
-            xc[a] = _cell_centre(c, shape, lo, dx, a)
-            bc[a] = min(max(int(np.floor((xc[a] - lo[a]) / size[a])), 0), nbin[a] - 1)
+        # cell centre and its bin, per axis (unused axes: 0)
+        xc0 = lo[0] + (c // nyz + 0.5) * dx
+        xc1 = lo[1] + ((c // shape[2]) % shape[1] + 0.5) * dx
+        xc2 = lo[2] + (c % shape[2] + 0.5) * dx
+        b0 = min(max(int(np.floor((xc0 - lo[0]) / size[0])), 0), nbin[0] - 1)
+        b1 = min(max(int(np.floor((xc1 - lo[1]) / size[1])), 0), nbin[1] - 1) if dim > 1 else 0
+        b2 = min(max(int(np.floor((xc2 - lo[2]) / size[2])), 0), nbin[2] - 1) if dim > 2 else 0
+        r00, r01 = _bin_range(b0, nbin[0], periodic[0])
+        r10, r11 = _bin_range(b1, nbin[1], periodic[1]) if dim > 1 else (0, 0)
+        r20, r21 = _bin_range(b2, nbin[2], periodic[2]) if dim > 2 else (0, 0)
         acc = 0.0
         wsum = 0.0
-        r0 = np.zeros(3, dtype=np.int64)
-        r1 = np.zeros(3, dtype=np.int64)
-        for a in range(3):
-            if a < dim:
-                if periodic[a] and nbin[a] >= 3:
-                    r0[a], r1[a] = -1, 1
-                elif periodic[a]:  # fewer than 3 bins: scan each once
-                    r0[a], r1[a] = -bc[a], nbin[a] - 1 - bc[a]
-                else:
-                    r0[a], r1[a] = max(-1, -bc[a]), min(1, nbin[a] - 1 - bc[a])
-        for dz in range(r0[2], r1[2] + 1):
-            for dy in range(r0[1], r1[1] + 1):
-                for dxb in range(r0[0], r1[0] + 1):
-                    off = (dxb, dy, dz)
-                    flat = 0
-                    for a in range(dim - 1, -1, -1):
-                        b = bc[a] + off[a]
-                        if periodic[a]:
-                            b %= nbin[a]
-                        flat = flat * nbin[a] + b
-                    for s in range(start[flat], start[flat + 1]):
-                        p = order[s]
-                        r2 = 0.0
-                        for a in range(dim):
-                            d = _sep(xc[a] - pos[p, a], length[a], periodic[a])
-                            r2 += d * d
+        for o2 in range(r20, r21 + 1):
+            q2 = (b2 + o2) % nbin[2] if dim > 2 else 0
+            for o1 in range(r10, r11 + 1):
+                q1 = (b1 + o1) % nbin[1] if dim > 1 else 0
+                for o0 in range(r00, r01 + 1):
+                    q0 = (b0 + o0) % nbin[0]
+                    # flat bin index as in _bin_particles: (q2 nb1 + q1) nb0 + q0
+                    flat = q0
+                    if dim > 1:
+                        flat = q1 * nbin[0] + q0
+                    if dim > 2:
+                        flat = (q2 * nbin[1] + q1) * nbin[0] + q0
+                    for s_ in range(start[flat], start[flat + 1]):
+                        p = order[s_]
+                        d0 = _sep(xc0 - pos[p, 0], length[0], periodic[0])
+                        r2 = d0 * d0
+                        if dim > 1:
+                            d1 = _sep(xc1 - pos[p, 1], length[1], periodic[1])
+                            r2 += d1 * d1
+                        if dim > 2:
+                            d2 = _sep(xc2 - pos[p, 2], length[2], periodic[2])
+                            r2 += d2 * d2
                         w = kernel_w(code, np.sqrt(r2), h, dim) * coef[p]
                         acc += w * val[p]
                         wsum += w
@@ -130,30 +130,36 @@ def _cell_sum(val, coef, pos, start, order, lo, dx, shape, length, periodic, nbi
 
 
 # --- particle-centric sums: Σ_c (coef_c) W_cp (val_c), parallel over particles ----------
+@nb.njit(cache=True, inline="always")
+def _cell_range(x, lo, dx, n, reach, periodic):
+    """Cells to visit along an axis around coordinate ``x`` (periodic: may run past the
+    ends, wrapped by the caller; never more than the whole axis)."""
+    centre = int(np.floor((x - lo) / dx))
+    a, b = centre - reach, centre + reach
+    if not periodic:
+        return max(a, 0), min(b, n - 1)
+    if b - a + 1 > n:
+        return 0, n - 1
+    return a, b
+
+
 @nb.njit(cache=True, parallel=True)
 def _particle_sum(val, coef, pos, lo, dx, shape, length, periodic, dim, code, h, support, out, norm):
     n = pos.shape[0]
     reach = int(np.ceil(support / dx)) + 1
     for p in nb.prange(n):
-        lo_i = np.zeros(3, dtype=np.int64)
-        hi_i = np.zeros(3, dtype=np.int64)
-        for a in range(3):
-            if a < dim:
-                centre = int(np.floor((pos[p, a] - lo[a]) / dx))
-                lo_i[a], hi_i[a] = centre - reach, centre + reach
-                if not periodic[a]:
-                    lo_i[a], hi_i[a] = max(lo_i[a], 0), min(hi_i[a], shape[a] - 1)
-                elif hi_i[a] - lo_i[a] + 1 > shape[a]:  # the support wraps the whole axis
-                    lo_i[a], hi_i[a] = 0, shape[a] - 1
+        i0, i1 = _cell_range(pos[p, 0], lo[0], dx, shape[0], reach, periodic[0])
+        j0, j1 = _cell_range(pos[p, 1], lo[1], dx, shape[1], reach, periodic[1]) if dim > 1 else (0, 0)
+        k0, k1 = _cell_range(pos[p, 2], lo[2], dx, shape[2], reach, periodic[2]) if dim > 2 else (0, 0)
         acc = 0.0
         wsum = 0.0
-        for i in range(lo_i[0], hi_i[0] + 1):
+        for i in range(i0, i1 + 1):
             ii = i % shape[0]
             dxx = _sep(lo[0] + (ii + 0.5) * dx - pos[p, 0], length[0], periodic[0])
-            for j in range(lo_i[1], hi_i[1] + 1):
+            for j in range(j0, j1 + 1):
                 jj = j % shape[1]
                 dyy = _sep(lo[1] + (jj + 0.5) * dx - pos[p, 1], length[1], periodic[1]) if dim > 1 else 0.0
-                for k in range(lo_i[2], hi_i[2] + 1):
+                for k in range(k0, k1 + 1):
                     kk = k % shape[2]
                     dzz = _sep(lo[2] + (kk + 0.5) * dx - pos[p, 2], length[2], periodic[2]) if dim > 2 else 0.0
                     r = np.sqrt(dxx * dxx + dyy * dyy + dzz * dzz)
