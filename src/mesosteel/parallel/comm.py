@@ -80,6 +80,20 @@ def mpi_max(comm, value):
     return comm.allreduce(value, op=MPI.MAX)
 
 
+def allreduce_array(comm, a: np.ndarray, op: str = "sum") -> np.ndarray:
+    """Elementwise sum (``op = "sum"``), max or min over ranks of a numeric array, every
+    rank receiving the result (a copy; ``a`` itself when serial). Use it for integers
+    (counts, flags): exact in any order."""
+    if comm.size == 1:
+        return a
+    from mpi4py import MPI
+
+    a = np.ascontiguousarray(a)
+    out = np.empty_like(a)
+    comm.Allreduce(a, out, op={"sum": MPI.SUM, "max": MPI.MAX, "min": MPI.MIN}[op])
+    return out
+
+
 def ordered_sum(comm, partials: np.ndarray) -> float:
     """Σ of per-x-plane partial sums in global plane order: the same bits on any number
     of ranks (each rank contributes its planes; rank 0 adds them in order)."""

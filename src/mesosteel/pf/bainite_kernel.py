@@ -96,7 +96,7 @@ def driving_force_field(c, out, Qa, Pa, Qg, Pg, vm, xlo, xhi):
 @nb.njit(cache=True, parallel=True)
 def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, centre, hit_r2,
              n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa, Qg, Pg, vm, e_stored,
-             xlo, xhi):
+             xlo, xhi, i0=0, i_lo=1, i_hi=-1):
     """One explicit Euler step of φ on padded arrays (see the module docstring).
 
     Parameters
@@ -115,6 +115,8 @@ def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, 
     Qa, Pa, Qg, Pg : fixed-T coefficients and packed vectors of ferrite and austenite
     vm : molar volume [m³ per mole of Fe]; e_stored : E [J/mol atoms] of the growth rule
     xlo, xhi : carbon range passed to the thermodynamic kernels
+    i0 : global x index of the first interior plane (a distributed slab; ``centre`` is global)
+    i_lo, i_hi : padded x-planes ``i_lo .. i_hi − 1`` to update (default all, 1 .. nx)
 
     Returns
     -------
@@ -148,7 +150,8 @@ def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, 
                 m += 1
     face = np.array([sx, -sx, sy, -sy, 1, -1], dtype=np.int64)
     nclaim = np.zeros(nx + 2, dtype=np.int64)
-    for i in nb.prange(1, nx + 1):
+    i_end = nx + 1 if i_hi < 0 else i_hi
+    for i in nb.prange(i_lo, i_end):
         for j in range(1, ny + 1):
             base = i * sx + j * sy
             for k in range(1, nz + 1):
@@ -221,7 +224,7 @@ def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, 
                     for f in range(6):
                         q = np.uint64(base + k + face[f])
                         if idf[q] == 0:
-                            d0 = i - 1 - centre[a, 0]
+                            d0 = i - 1 + i0 - centre[a, 0]
                             d1 = j - 1 - centre[a, 1]
                             d2 = k - 1 - centre[a, 2]
                             if d0 * d0 + d1 * d1 + d2 * d2 > hit_r2:
@@ -264,16 +267,18 @@ def _hm(a, b):
 
 
 @nb.njit(cache=True, parallel=True)
-def carbon_update(c, mu, mob, c_new, coef):
+def carbon_update(c, mu, mob, c_new, coef, i_lo=1, i_hi=-1):
     """c_new = c + coef · Σ_faces M_face (μ_nb − μ) with coef = Δt/Δx² (flux form), M_face
     the harmonic mean of the two cells (a cell emptied of carbon, M → 0, cannot be drained
     below zero by a large potential step across the interface, as the arithmetic mean
     allows).
 
-    ``mu`` and ``mob`` must have their ghosts filled by the boundary condition.
+    ``mu`` and ``mob`` must have their ghosts filled by the boundary condition (and the
+    halos of a distributed run). ``i_lo, i_hi``: padded x-planes to update (default all).
     """
     nx, ny, nz = c.shape[0] - 2, c.shape[1] - 2, c.shape[2] - 2
-    for i in nb.prange(1, nx + 1):
+    i_end = nx + 1 if i_hi < 0 else i_hi
+    for i in nb.prange(i_lo, i_end):
         for j in range(1, ny + 1):
             for k in range(1, nz + 1):
                 m0 = mob[i, j, k]
@@ -291,3 +296,30 @@ def fast_potential_ok(Qa, Qg) -> bool:
     """True if both fixed-T vectors describe interstitial phases (model 0) with the magnetic
     term folded into the end members, so that :func:`mu_c_folded` is exact."""
     return all(int(Q[0]) == 0 and Q[9] == 1.0 for Q in (Qa, Qg))
+
+
+@nb.njit(cache=True, parallel=True)
+def phase_planes(phi, c):
+    """Per-x-plane partial sums of padded ``phi``, ``c`` (interior cells): columns
+    [ferrite cells (φ > 0.5), Σc over ferrite, Σc over austenite, Σc]. Each plane is summed
+    in a fixed order, so that the planes of any slab decomposition, added in global plane
+    order (:func:`mesosteel.parallel.comm.ordered_sum`), give the same bits."""
+    nx, ny, nz = c.shape[0] - 2, c.shape[1] - 2, c.shape[2] - 2
+    out = np.zeros((nx, 4))
+    for i in nb.prange(1, nx + 1):
+        nf = 0.0
+        sf = 0.0
+        sa = 0.0
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                x = c[i, j, k]
+                if phi[i, j, k] > 0.5:
+                    nf += 1.0
+                    sf += x
+                else:
+                    sa += x
+        out[i - 1, 0] = nf
+        out[i - 1, 1] = sf
+        out[i - 1, 2] = sa
+        out[i - 1, 3] = sf + sa
+    return out

@@ -58,8 +58,13 @@ class GridModel(Model):
     def overlapped(self, a: np.ndarray, update) -> None:
         """Fill the ghosts of ``a`` and call ``update(i_lo, i_hi)`` on every x-plane; when
         distributed, the planes that need no halo are updated while it is in flight."""
+        self.overlap(self.grid.fill_begin(a), update)
+
+    def overlap(self, reqs: list, update) -> None:
+        """Call ``update(i_lo, i_hi)`` on every x-plane while the posted halo messages
+        ``reqs`` are in flight: first the planes that need no halo, then, once they have
+        arrived, the first and the last plane (all planes at once when serial)."""
         g = self.grid
-        reqs = g.fill_begin(a)
         nx = g.shape[0]
         if not g.distributed:
             update(1, nx + 1)

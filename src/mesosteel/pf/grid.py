@@ -227,6 +227,25 @@ class Grid:
                     self.hi if hi is None else hi, self._do_xlo, self._do_xhi)
         return self.slab.exchange_begin(a) if self.slab else []
 
+    def exchange_begin(self, a: np.ndarray) -> list:
+        """Post the halo exchange of ``a`` only (no boundary fill: models that keep constant
+        ghosts, as martensite's φ = 0 / id −1); finish with :meth:`fill_end`."""
+        return self.slab.exchange_begin(a) if self.slab else []
+
+    def exchange(self, *arrays: np.ndarray) -> None:
+        """Halo exchange of ``arrays`` (blocking; nothing when serial)."""
+        if self.slab:
+            self.fill_end([r for a in arrays for r in self.slab.exchange_begin(a)])
+
+    def owner(self, i_global: int) -> int:
+        """Rank owning global interior x-plane ``i_global`` (0-based; 0 when serial)."""
+        if not self.slab:
+            return 0
+        for r, (start, cnt) in enumerate(self.slab.parts):
+            if start <= i_global < start + cnt:
+                return r
+        raise IndexError(f"x-plane {i_global} outside the grid")
+
     def fill_end(self, reqs: list) -> None:
         if self.slab:
             self.slab.exchange_end(reqs)

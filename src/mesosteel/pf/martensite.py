@@ -27,6 +27,13 @@ of its own id; it sees other ids as φ = 0 (see :mod:`mesosteel.pf.martensite_ke
 
 Time in s, lengths in m, energies in J/m³. Explicit Euler; the time step is
 ``run.dt_safety`` × the stability limit (:meth:`Martensite.stability_limit`).
+
+Distributed runs (mpiexec, :mod:`mesosteel.parallel`): the grid is cut into slabs along x;
+``phi``, ``ids``, ``dforce`` and ``labels`` hold this rank's planes (the whole grid on one
+rank); the halos of φ and ids are exchanged each step while the interior planes are
+updated; the plate tables, the random draws and every decision taken from the fields
+(nucleation sites, fractions, plate moments) are the same on every rank, so the fields are
+those of a serial run bit for bit (``docs/parallel.md``).
 """
 from __future__ import annotations
 
@@ -44,12 +51,13 @@ from ..crystal import (
     sample_frame_operator,
 )
 from ..errors import CaseError, ModelRangeError
-from ..model import GridFrame, Model, choose_dt
+from ..model import GridFrame, choose_dt
+from ..parallel.comm import allreduce_array, get_comm
 from . import martensite_theory as th
-from .base import kernel_threads
+from .base import GridModel, kernel_threads
 from .grid import Grid
 from .martensite_kernel import isotropic_weights, step_kernel
-from .microstructure import boundary_mask, voronoi_labels
+from .microstructure import slab_labels_and_ids
 from .nucleation import seed_box, seed_profile
 
 Matrix3 = list[list[float]]
@@ -193,18 +201,31 @@ def _sym6(Q):
 # model
 
 
-class Martensite(Model):
-    """Martensite plates growing in polycrystalline austenite (see the module docstring)."""
+class Martensite(GridModel):
+    """Martensite plates growing in polycrystalline austenite (see the module docstring).
+
+    State: ``phi``, ``ids``, ``dforce`` (padded arrays of this rank's slab), ``labels``
+    (Voronoi grain of each interior cell of the slab), the plate tables (``parent``, ``Q``,
+    ``plate_*``: the same on every rank) and the counters ``n_plates``,
+    ``n_boundary_nuclei``.
+    """
 
     Config = MartensiteConfig
     time_unit = "s"
+    #: slab arrays saved in checkpoints (global interior arrays there)
+    _FIELDS = ("phi", "ids", "labels")
+    #: plate tables saved in checkpoints (the same on every rank)
+    _TABLES = ("parent", "Q", "plate_variant", "plate_step", "plate_aspect", "plate_sigma_N", "plate_tau",
+               "plate_normal_pred", "plate_centre")
 
     def __init__(self, case: MartensiteConfig):
         super().__init__(case)
         mat, pf, ms = case.material, case.phase_field, case.microstructure
         lam, sig = pf.half_thickness_m, pf.interface_energy_J_m2
         self.dx = case.grid.spacing if case.grid.spacing is not None else 0.5 * lam
-        self.grid = Grid(case.grid.shape, self.dx, "noflux")
+        # ghosts are constants (φ 0, id −1), never filled: "noflux" only decides that the
+        # x slabs do not wrap around; halos come from the neighbouring ranks
+        self.grid = self._slab_grid(case)
         self.grid.check_memory(6)
         self.eps2 = 3 * lam * sig / 1.1          # J/m
         self.omega = lam / (26.4 * sig)           # m³/J
@@ -262,15 +283,24 @@ class Martensite(Model):
         # --- time step -------------------------------------------------------------------
         self.dt_limit = self.stability_limit()
         self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety, what="the martensite phase-field equation")
-        self.n_updates = self.grid.n_cells
         self._nucleate(0)
 
     # ----------------------------------------------------------------------------------
+    def _slab_grid(self, case, boundary: str = "noflux") -> Grid:
+        """The run's grid, cut into x slabs over the ranks; a CaseError for a subclass that
+        runs on one rank only (``distributed = False``: the CUDA models) under mpiexec."""
+        comm = get_comm()
+        if comm.size > 1 and not type(self).distributed:
+            raise CaseError(f"{type(self).__name__} runs on one rank; remove mpiexec/--ranks or use "
+                            "run.backend = 'cpu'")
+        return Grid(case.grid.shape, self.dx, boundary, comm=comm)
+
     def _build_grains(self, ms) -> np.ndarray:
         """Voronoi austenite grains of ``[microstructure]`` (seeds and orientations given or
         drawn from ``self.rng``, in that order); sets ``n_grains``, ``G`` (orientation by
-        grain id, 0 unused) and ``labels``; returns the interior ids, 0 on boundaries."""
-        shape = self.grid.shape
+        grain id, 0 unused) and ``labels`` (this rank's planes); returns the interior ids of
+        this rank's planes, 0 on boundaries."""
+        shape = self.grid.global_shape
         n = ms.grains
         if ms.grain_seeds is not None:
             seeds = np.asarray(ms.grain_seeds, dtype=float)
@@ -288,17 +318,54 @@ class Martensite(Model):
             G = euler_to_matrix(e)
         self.n_grains = n
         self.G = np.concatenate([np.eye(3)[None], G])  # index by grain id (0 unused)
-        self.labels = voronoi_labels(shape, seeds)      # Voronoi grain of every cell (incl. boundaries)
-        ids = self.labels.copy()
-        ids[boundary_mask(self.labels)] = 0
+        # Voronoi grain of every cell of this slab (boundaries included) and the ids
+        self.labels, ids = slab_labels_and_ids(shape, seeds, self.grid.i0, self.grid.shape[0])
         return ids
 
     def _to_cells(self, pos) -> np.ndarray:
         """Positions in the case's unit (microstructure.coordinates) → cell coordinates."""
         pos = np.asarray(pos, dtype=float)
         if self.case.microstructure.coordinates == "fraction":
-            return pos * np.array(self.grid.shape) - 0.5
+            return pos * np.array(self.grid.global_shape) - 0.5
         return pos
+
+    # --- values at global cells (the same on every rank) ---------------------------------
+    def _global_cell(self, pos) -> tuple[int, int, int]:
+        """The cell nearest to ``pos`` (cell coordinates), clipped to the grid."""
+        return tuple(int(v) for v in np.clip(np.rint(pos).astype(int), 0, np.array(self.grid.global_shape) - 1))
+
+    def _value_at(self, interior: np.ndarray, cell):
+        """``interior[cell]`` at global ``cell`` of a slab array (an interior view or
+        ``labels``), sent by the rank that owns the cell to every rank."""
+        g = self.grid
+        i = int(cell[0]) - g.i0
+        v = interior[(i, int(cell[1]), int(cell[2]))].item() if 0 <= i < g.shape[0] else None
+        return v if self.comm.size == 1 else self.comm.bcast(v, root=g.owner(int(cell[0])))
+
+    def _list_offset(self, local_flat: np.ndarray) -> tuple[int, int]:
+        """For cells listed by flat index into this slab's interior (C order): their
+        number on all ranks and this rank's offset in the global list (the lists of the
+        ranks in rank order are the C-order list of the whole grid)."""
+        counts = [int(local_flat.size)] if self.comm.size == 1 else self.comm.allgather(int(local_flat.size))
+        return sum(counts), sum(counts[:self.comm.rank])
+
+    def _list_cells(self, local_flat: np.ndarray, offset: int, ks) -> np.ndarray:
+        """Global cells (len(ks), 3) of entries ``ks`` of the global list of
+        :meth:`_list_offset`, each from the rank that holds it (collective)."""
+        ks = np.asarray(ks, dtype=np.int64)
+        out = np.zeros((ks.size, 3), dtype=np.int64)
+        mine = (ks >= offset) & (ks < offset + local_flat.size)
+        if mine.any():
+            out[mine] = np.column_stack(np.unravel_index(local_flat[ks[mine] - offset], self.grid.shape))
+            out[mine, 0] += self.grid.i0
+        return allreduce_array(self.comm, out)  # one owner per entry, zeros elsewhere: exact
+
+    def _first_index(self, index_local: int | None) -> int | None:
+        """The smallest of the ranks' indices (None: none on that rank)."""
+        if self.comm.size == 1:
+            return index_local
+        got = [v for v in self.comm.allgather(index_local) if v is not None]
+        return min(got) if got else None
 
     def _chemical_K(self, mat) -> float:
         if mat.carbon_mole_fraction is None:
@@ -385,17 +452,28 @@ class Martensite(Model):
         # the predicted normal of the unstressed plate (NOTES): eigenvector of Q with the
         # eigenvalue of smallest magnitude
         self.plate_normal_pred[p] = th.predicted_normal(th.quadratic_form(A, self._coefficients_unstressed()))
-        sl, rr = seed_box(self.grid.shape, centre)
-        inner = (slice(sl[0].start + 1, sl[0].stop + 1), slice(sl[1].start + 1, sl[1].stop + 1),
-                 slice(sl[2].start + 1, sl[2].stop + 1))
+        self._place_seed(centre, grain, pid)
+        self.n_plates += 1
+        return pid
+
+    def _place_seed(self, centre, grain: int, pid: int) -> None:
+        """Write the App. D seed of plate ``pid`` at ``centre`` (global cell coordinates)
+        into this rank's planes: cells of ``grain`` within 4 cells take id ``pid`` and
+        φ = max(φ, seed); boundary cells of that grain within 1 cell (the core) too."""
+        g = self.grid
+        sl, rr = seed_box(g.global_shape, centre)
+        a, b = max(sl[0].start, g.i0), min(sl[0].stop, g.i0 + g.shape[0])
+        if a >= b:
+            return
+        rr = rr[a - sl[0].start:b - sl[0].start]
+        loc = (slice(a - g.i0, b - g.i0), sl[1], sl[2])
+        inner = tuple(slice(s.start + 1, s.stop + 1) for s in loc)
         ids = self.ids[inner]
         phi = self.phi[inner]
         prof = seed_profile(rr)
-        take = (prof > 0) & ((ids == grain) | ((ids == 0) & (rr <= 1.0) & (self.labels[sl] == grain)))
+        take = (prof > 0) & ((ids == grain) | ((ids == 0) & (rr <= 1.0) & (self.labels[loc] == grain)))
         ids[take] = pid
         phi[take] = np.maximum(phi[take], prof[take])
-        self.n_plates += 1
-        return pid
 
     def _coefficients_unstressed(self):
         mat = self.case.material
@@ -409,32 +487,49 @@ class Martensite(Model):
                 pos = self._to_cells(s.position)
                 if len(pos) != 3:
                     raise CaseError(f"nucleation.seeds.position = {s.position}: expected 3 coordinates")
-                cell = tuple(np.clip(np.rint(pos).astype(int), 0, np.array(self.grid.shape) - 1))
-                grain = int(self.labels[cell])
+                grain = int(self._value_at(self.labels, self._global_cell(pos)))
                 self.add_plate(pos, grain, self._choose_variant(grain, s.variant))
         if (nuc.boundary_every and self.n_boundary_nuclei < nuc.boundary_max and step >= nuc.boundary_start
                 and (step - nuc.boundary_start) % nuc.boundary_every == 0):
-            cell = self._random_boundary_cell()
-            if cell is not None:
-                grain = int(self.labels[cell])
+            found = self._random_boundary_cell()
+            if found is not None:
+                cell, grain = found
                 self.add_plate(np.array(cell, dtype=float), grain, self._choose_variant(grain, nuc.boundary_variant))
                 self.n_boundary_nuclei += 1
 
-    def _random_boundary_cell(self):
-        """A random boundary cell (id 0) with an untransformed face neighbour of its own
-        Voronoi grain; None if 200 tries find none."""
-        ids = self.ids[1:-1, 1:-1, 1:-1]
+    def _random_boundary_cell(self, tries: int = 200):
+        """(global cell, its Voronoi grain) of a random boundary cell (id 0) with an
+        untransformed neighbour of its own grain; None if ``tries`` draws find none.
+
+        The draws pick from the boundary cells of the whole grid in global C order, the
+        same numbers on every rank: all ``tries`` are drawn, the rank owning each drawn
+        cell tests it, and the generator is rewound to just after the first success (the
+        state a serial loop stopping there leaves)."""
+        g = self.grid
+        g.exchange(self.ids)  # the neighbour test reads the halo planes
+        ids = g.interior(self.ids)
         cand = np.flatnonzero(ids == 0)
-        if cand.size == 0:
+        total, off = self._list_offset(cand)
+        if total == 0:
             return None
-        for _ in range(200):
-            cell = np.unravel_index(int(cand[self.rng.integers(cand.size)]), ids.shape)
-            g = self.labels[cell]
-            i, j, k = (c + 1 for c in cell)
-            nb = self.ids[i - 1:i + 2, j - 1:j + 2, k - 1:k + 2]
-            if np.any(nb == g):
-                return cell
-        return None
+        state = self.rng.bit_generator.state
+        ks = [int(self.rng.integers(total)) for _ in range(tries)]
+        first = None
+        for t, kk in enumerate(ks):
+            if off <= kk < off + cand.size:
+                cell = np.unravel_index(int(cand[kk - off]), ids.shape)
+                i, j, k = (c + 1 for c in cell)
+                if np.any(self.ids[i - 1:i + 2, j - 1:j + 2, k - 1:k + 2] == self.labels[cell]):
+                    first = t
+                    break
+        first = self._first_index(first)
+        if first is None:
+            return None
+        self.rng.bit_generator.state = state
+        for _ in range(first + 1):
+            self.rng.integers(total)
+        cell = tuple(int(v) for v in self._list_cells(cand, off, [ks[first]])[0])
+        return cell, int(self._value_at(self.labels, cell))
 
     # ----------------------------------------------------------------------------------
     def advance(self, nsteps: int) -> None:
@@ -445,12 +540,19 @@ class Martensite(Model):
             self._advance(nsteps, rec)
 
     def _advance(self, nsteps: int, rec: int) -> None:
+        g = self.grid
+        pf = self.case.phase_field
         for _ in range(nsteps):
             if self.step > 0:
                 self._nucleate(self.step)
-            step_kernel(self.phi, self.ids, self._phi2, self._ids2, self.dforce, self.parent, self.Q,
-                        self.n_grains, self.w, self.stencil, self.a_lap, self.a_well, self.S,
-                        self.case.phase_field.mobility, self.dt, self.case.phase_field.claim_threshold)
+
+            def update(i_lo, i_hi):
+                step_kernel(self.phi, self.ids, self._phi2, self._ids2, self.dforce, self.parent, self.Q,
+                            self.n_grains, self.w, self.stencil, self.a_lap, self.a_well, self.S,
+                            pf.mobility, self.dt, pf.claim_threshold, i_lo, i_hi)
+
+            # halos of φ and ids in flight while the planes that need none are updated
+            self.overlap(g.exchange_begin(self.phi) + g.exchange_begin(self.ids), update)
             self.phi, self._phi2 = self._phi2, self.phi
             self.ids, self._ids2 = self._ids2, self.ids
             self.step += 1
@@ -465,39 +567,61 @@ class Martensite(Model):
         self.history["n_plates"].append(self.n_plates)
 
     def martensite_fraction(self) -> float:
-        """Fraction of the cells with φ > 0.5."""
-        return float(np.count_nonzero(self.grid.interior(self.phi) > 0.5)) / self.grid.n_cells
+        """Fraction of the cells with φ > 0.5 (a count: exact on any number of ranks)."""
+        n = np.array([np.count_nonzero(self.grid.interior(self.phi) > 0.5)], dtype=np.int64)
+        return float(allreduce_array(self.comm, n)[0]) / self.grid.n_cells_global
 
     # ----------------------------------------------------------------------------------
-    def frame(self) -> GridFrame:
-        return GridFrame(
-            fields={
-                "phi": self.grid.interior(self.phi).copy(),
-                "grain_id": self.grid.interior(self.ids).astype(np.float64),
-                "driving_force": self.grid.interior(self.dforce).copy(),
-            },
-            spacing=(self.dx,) * 3,
-            length_unit="m",
-            units={"phi": "1", "grain_id": "1", "driving_force": "J/m^3"},
-        )
+    def _gathered_frame(self, fields: dict[str, np.ndarray], units: dict[str, str]) -> GridFrame | None:
+        """A frame of interior slab arrays, gathered on rank 0 (None on the others)."""
+        g = self.grid
+        fields = {k: g.gather(np.ascontiguousarray(v)) for k, v in fields.items()}
+        if self.comm.rank != 0:
+            return None
+        return GridFrame(fields=fields, spacing=(self.dx,) * 3, length_unit="m", units=units)
+
+    def frame(self) -> GridFrame | None:
+        g = self.grid
+        return self._gathered_frame(
+            {"phi": g.interior(self.phi).copy(), "grain_id": g.interior(self.ids).astype(np.float64),
+             "driving_force": g.interior(self.dforce).copy()},
+            {"phi": "1", "grain_id": "1", "driving_force": "J/m^3"})
+
+    def _slab(self, name: str) -> np.ndarray:
+        """Interior view of slab array ``name`` (``labels`` has no ghosts)."""
+        a = getattr(self, name)
+        return a if a.shape == self.grid.shape else self.grid.interior(a)
+
+    def _gather_fields(self) -> dict[str, np.ndarray]:
+        """The ``_FIELDS`` as global interior arrays (on rank 0; collective)."""
+        return {k: self.grid.gather(np.ascontiguousarray(self._slab(k))) for k in self._FIELDS}
+
+    def _load_fields(self, arrays: dict[str, np.ndarray]) -> None:
+        """This rank's planes of the global ``_FIELDS`` (interior arrays; padded arrays of
+        checkpoints written before the distributed version are accepted too)."""
+        g = self.grid
+        for k in self._FIELDS:
+            glob = np.asarray(arrays[k])
+            if glob.shape == tuple(n + 2 for n in g.global_shape):
+                glob = glob[1:-1, 1:-1, 1:-1]
+            if glob.shape != tuple(g.global_shape):
+                raise ValueError(f"checkpoint field {k} has shape {glob.shape}, expected {tuple(g.global_shape)}")
+            self._slab(k)[...] = g.scatter(glob)
 
     def state_arrays(self) -> dict[str, np.ndarray]:
+        """Global interior fields (gathered on rank 0) and the plate tables."""
         return {
-            "phi": self.phi, "ids": self.ids, "parent": self.parent, "Q": self.Q,
-            "plate_variant": self.plate_variant, "plate_step": self.plate_step, "plate_aspect": self.plate_aspect,
-            "plate_sigma_N": self.plate_sigma_N, "plate_tau": self.plate_tau,
-            "plate_normal_pred": self.plate_normal_pred, "plate_centre": self.plate_centre,
+            **self._gather_fields(), **{k: getattr(self, k) for k in self._TABLES},
             "counters": np.array([self.n_plates, self.n_boundary_nuclei], dtype=np.int64),
-            "grain_G": self.G, "labels": self.labels,
+            "grain_G": self.G,
             "history": np.array([self.history[k] for k in ("step", "time_s", "martensite_fraction", "n_plates")],
                                 dtype=float).reshape(4, -1),
         }
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        self.phi[...] = arrays["phi"]
-        self.ids[...] = arrays["ids"]
-        for name in ("parent", "Q", "plate_variant", "plate_step", "plate_aspect", "plate_sigma_N", "plate_tau",
-                     "plate_normal_pred", "plate_centre", "labels"):
+        """Restore from a checkpoint written on any number of ranks."""
+        self._load_fields(arrays)
+        for name in self._TABLES:
             getattr(self, name)[...] = arrays[name]
         self.G = np.array(arrays["grain_G"])
         self.n_plates, self.n_boundary_nuclei = (int(v) for v in arrays["counters"])
@@ -505,15 +629,39 @@ class Martensite(Model):
         self.history = {"step": [int(v) for v in h[0]], "time_s": list(h[1]),
                         "martensite_fraction": list(h[2]), "n_plates": [int(v) for v in h[3]]}
 
+    @property
+    def fields(self) -> dict[str, np.ndarray]:
+        """The padded slab fields (for :meth:`GridModel.check`)."""
+        return {"phi": self.phi, "ids": self.ids, "dforce": self.dforce}
+
+    #: (field, low, high) ranges checked by :meth:`check`
+    _RANGES = (("phi", -0.1, 1.1),)
+
     def check(self) -> None:
-        """Finite state, and φ within [−0.1, 1.1] (an explicit step beyond its stability
-        limit overshoots first)."""
-        super().check()
-        phi = self.grid.interior(self.phi)
-        bad = (phi < -0.1) | (phi > 1.1)
-        if bad.any():
-            idx = np.unravel_index(int(np.argmax(bad)), phi.shape)
-            raise ModelRangeError("phi", idx, self.step, what="left [-0.1, 1.1]", value=float(phi[idx]))
+        """Finite fields and tables, and the fields within ``_RANGES`` (φ in [−0.1, 1.1]:
+        an explicit step beyond its stability limit overshoots first); the same error on
+        every rank, naming the global cell."""
+        super().check()  # NaN/Inf of the fields (GridModel: global cell, every rank)
+        for name in self._TABLES:  # the same on every rank
+            a = getattr(self, name)
+            if a.dtype.kind == "f" and not np.isfinite(a).all():
+                idx = np.unravel_index(int(np.argmax(~np.isfinite(a))), a.shape)
+                raise ModelRangeError(name, idx, self.step, value=float(a[idx]))
+        bad_info = None
+        for name, lo, hi in self._RANGES:
+            v = self.grid.interior(getattr(self, name))
+            bad = (v < lo) | (v > hi)
+            if bad.any():
+                idx = list(np.unravel_index(int(np.argmax(bad)), v.shape))
+                val = float(v[tuple(idx)])
+                idx[0] += self.grid.i0
+                bad_info = (name, tuple(int(i) for i in idx), f"left [{lo:g}, {hi:g}]", val)
+                break
+        if self.comm.size > 1:
+            bad_info = next((b for b in self.comm.allgather(bad_info) if b is not None), None)
+        if bad_info is not None:
+            name, idx, what, val = bad_info
+            raise ModelRangeError(name, idx, self.step, what=what, value=val)
 
     def diagnostics(self) -> dict[str, float]:
         return {"martensite_fraction": self.martensite_fraction(), "n_plates": float(self.n_plates)}

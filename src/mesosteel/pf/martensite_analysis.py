@@ -6,30 +6,69 @@ M = ⟨(x − x̄)(x − x̄)ᵀ⟩ (cell coordinates) has eigenvalues m₁ ≤ 
 ellipsoid the semi-axes are √(5 mᵢ). The measured normal is the eigenvector of m₁ (the
 thinnest axis), the measured aspect ratio √(m₁/m₃). The predicted normal is the
 eigenvector of Q_k = A_kᵀ C A_k with the eigenvalue of smallest magnitude (NOTES).
+
+The moments are accumulated as exact integer sums (count, Σx, Σxxᵀ over integer cell
+coordinates), added over the ranks of a distributed run, and turned into centroids and
+central moments with exact integer arithmetic rounded once: the same bits on any number of
+ranks, and no cancellation between Σxxᵀ/n and x̄x̄ᵀ.
 """
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 from .martensite_theory import canonical_sign
 
+_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
-def second_moments(ids_interior: np.ndarray, mask: np.ndarray, first_id: int, n: int):
+
+@nb.njit(cache=True)
+def _moment_sums(ids, mask, first_id, n, i0):
+    """int64 (n, 10): count, Σx, Σy, Σz, Σxx, Σyy, Σzz, Σxy, Σxz, Σyz of the cells in
+    ``mask`` by id ``first_id + p`` (x = i + i0: global cell index)."""
+    out = np.zeros((n, 10), dtype=np.int64)
+    nx, ny, nz = ids.shape
+    for i in range(nx):
+        x = i + i0
+        for j in range(ny):
+            for k in range(nz):
+                if mask[i, j, k]:
+                    p = ids[i, j, k] - first_id
+                    if p >= 0 and p < n:
+                        out[p, 0] += 1
+                        out[p, 1] += x
+                        out[p, 2] += j
+                        out[p, 3] += k
+                        out[p, 4] += x * x
+                        out[p, 5] += j * j
+                        out[p, 6] += k * k
+                        out[p, 7] += x * j
+                        out[p, 8] += x * k
+                        out[p, 9] += j * k
+    return out
+
+
+def second_moments(ids_interior: np.ndarray, mask: np.ndarray, first_id: int, n: int, comm=None, i0: int = 0):
     """Counts (n,), centroids (n, 3) and second-moment tensors (n, 3, 3) of the cells in
-    ``mask`` grouped by id ``first_id .. first_id + n − 1`` (cell-index coordinates)."""
-    idx = np.nonzero(mask)
-    lab = ids_interior[idx] - first_id
-    ok = (lab >= 0) & (lab < n)
-    lab = lab[ok]
-    x = np.column_stack([c[ok] for c in idx]).astype(float)
-    cnt = np.bincount(lab, minlength=n).astype(float)
-    safe = np.maximum(cnt, 1.0)
-    mean = np.column_stack([np.bincount(lab, x[:, a], minlength=n) for a in range(3)]) / safe[:, None]
-    d = x - mean[lab]
+    ``mask`` grouped by id ``first_id .. first_id + n − 1`` (cell-index coordinates).
+
+    Distributed: ``ids_interior``/``mask`` are this rank's slab starting at global x-plane
+    ``i0``; the sums are added over ``comm`` (collective) and every rank gets the result."""
+    from ..parallel.comm import allreduce_array
+
+    S = _moment_sums(np.asarray(ids_interior), np.asarray(mask), first_id, n, i0)
+    if comm is not None:
+        S = allreduce_array(comm, S)
+    cnt = S[:, 0].astype(float)
+    safe = np.maximum(S[:, 0], 1)
+    mean = S[:, 1:4] / safe[:, None]
+    # n²·M_ab = n Σx_a x_b − Σx_a Σx_b, exact in Python integers, one rounding
+    So = S.astype(object)
+    no = safe.astype(object)
     M = np.empty((n, 3, 3))
-    for a in range(3):
-        for b in range(a, 3):
-            M[:, a, b] = M[:, b, a] = np.bincount(lab, d[:, a] * d[:, b], minlength=n) / safe
+    for c, (a, b) in enumerate(_PAIRS):
+        num = no * So[:, 4 + c] - So[:, 1 + a] * So[:, 1 + b]
+        M[:, a, b] = M[:, b, a] = np.array([u / (v * v) for u, v in zip(num, no)], dtype=float)
     return cnt, mean, M
 
 
@@ -39,7 +78,7 @@ def analyse_plates(model) -> dict[str, np.ndarray]:
     g = model.grid
     ids = g.interior(model.ids)
     phi = g.interior(model.phi)
-    cnt, mean, M = second_moments(ids, phi > 0.5, model.n_grains + 1, n)
+    cnt, mean, M = second_moments(ids, phi > 0.5, model.n_grains + 1, n, model.comm, g.i0)
     w, v = np.linalg.eigh(M) if n else (np.zeros((0, 3)), np.zeros((0, 3, 3)))
     measured = canonical_sign(v[:, :, 0]) if n else np.zeros((0, 3))
     pred = model.plate_normal_pred[:n]

@@ -53,7 +53,7 @@ def _dwell(p):
 
 @nb.njit(cache=True, parallel=True, fastmath=False)
 def step_kernel(phi, ids, phi_new, ids_new, dforce, parent, Q, n_grains, w,
-                stencil, a_lap, a_well, scale, mobility, dt, claim):
+                stencil, a_lap, a_well, scale, mobility, dt, claim, i_lo=1, i_hi=-1):
     """One explicit Euler step on padded arrays.
 
     Parameters
@@ -66,6 +66,8 @@ def step_kernel(phi, ids, phi_new, ids_new, dforce, parent, Q, n_grains, w,
     stencil : 0 isotropic 27-point, 1 central 2-point / 7-point
     a_lap : ε²/Δx² [J/m³]; a_well : 1/(2ω) [J/m³]; scale : S; mobility [m³/(J s)]; dt [s]
     claim : φ a plate neighbour must exceed for an austenite cell to join the plate
+    i_lo, i_hi : padded x-planes ``i_lo .. i_hi − 1`` to update (default all, 1 .. nx): a
+        distributed run updates the planes that need no halo while the halo is in flight
 
     Returns
     -------
@@ -99,7 +101,8 @@ def step_kernel(phi, ids, phi_new, ids_new, dforce, parent, Q, n_grains, w,
                 ez[m] = dk
                 m += 1
     nclaim = np.zeros(nx + 2, dtype=np.int64)
-    for i in nb.prange(1, nx + 1):
+    i_end = nx + 1 if i_hi < 0 else i_hi
+    for i in nb.prange(i_lo, i_end):
         for j in range(1, ny + 1):
             base = i * sx + j * sy
             for k in range(1, nz + 1):
