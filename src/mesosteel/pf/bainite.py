@@ -21,6 +21,12 @@ sign, driving force Eq. 3.31, ids and masking) with
   the sub-units of a sheaf, accepted with probability p = ((ΔG(c) + E)/(ΔG(x̄) + E))^n,
   which rises with the local driving force; a sheaf's sub-units share its variant.
 
+Distributed runs: as martensite (x slabs, halos of φ and ids, and of the carbon potential
+and mobility, exchanged each step overlapped with the interior update; nucleation,
+autocatalysis and the life cycle decided from values and reductions that are the same on
+every rank; fractions and compositions summed per x-plane in global order), so the fields
+and diagnostics are those of a serial run bit for bit.
+
 Units: SI (s, m, J/m³ for the φ equation, J/mol for potentials, mole fractions for carbon).
 ∇φ in the driving force is per grid spacing (NOTES). Composition may be given in wt% or as
 a mole fraction (:func:`wt_percent_to_mole_fraction`). The time step is ``run.dt_safety`` ×
@@ -39,15 +45,15 @@ from ..config import CaseBase, StrictModel
 from ..crystal import ALLOYS
 from ..errors import CaseError
 from ..model import GridFrame, choose_dt
+from ..parallel.comm import allreduce_array
 from . import martensite_theory as th
 from .base import kernel_threads
 from .bainite_kernel import (carbon_potential, carbon_update, driving_force_field, fast_potential_ok,
-                             phi_step)
+                             phase_planes, phi_step)
 from .grid import Grid
 from .martensite import (AnalysisConfig, GrainsConfig, Martensite, MartensiteGridConfig,
                          PhaseFieldConfig, _sym6)
 from .martensite_kernel import isotropic_weights
-from .nucleation import seed_box, seed_profile
 
 #: atomic masses [g/mol] used for wt% ↔ mole fraction (IUPAC standard values)
 M_FE = 55.845
@@ -244,8 +250,8 @@ class Bainite(Martensite):
 
         lam, sig = pf.half_thickness_m, pf.interface_energy_J_m2
         self.dx = case.grid.spacing if case.grid.spacing is not None else 0.5 * lam
-        self.grid = Grid(case.grid.shape, self.dx, "noflux")
-        self.cgrid = Grid(case.grid.shape, self.dx, cb.boundary)
+        self.grid = self._slab_grid(case)
+        self.cgrid = self._slab_grid(case, cb.boundary)
         self.grid.check_memory(10)
         self.eps2 = 3 * lam * sig / 1.1
         self.omega = lam / (26.4 * sig)
@@ -321,7 +327,6 @@ class Bainite(Martensite):
         which = "phi" if self.dt_limit_phi <= self.dt_limit_carbon else "carbon"
         self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety,
                             what=f"the bainite model (limited by the {which} equation)")
-        self.n_updates = self.grid.n_cells
         self._nucleate(0)
 
     # ----------------------------------------------------------------------------------
@@ -402,8 +407,7 @@ class Bainite(Martensite):
             raise RuntimeError("sub-unit table full")
         p = self.n_plates
         pid = self.n_grains + 1 + p
-        cell = tuple(np.clip(np.rint(centre).astype(int), 0, np.array(self.grid.shape) - 1))
-        x_site = float(np.clip(self.grid.interior(self.c)[cell], self.xlo, self.xhi))
+        x_site = float(np.clip(self._value_at(self.grid.interior(self.c), self._global_cell(centre)), self.xlo, self.xhi))
         K_site = self.driving_force(x_site)
         mat = self.case.material
         try:
@@ -431,14 +435,7 @@ class Bainite(Martensite):
         self.plate_centre[p] = centre
         self.plate_normal_pred[p] = th.predicted_normal(
             th.quadratic_form(A, th.plate_coefficients(K_site, self.mu, r, mat.poisson_ratio, mat.f1)))
-        sl, rr = seed_box(self.grid.shape, centre)
-        inner = tuple(slice(s.start + 1, s.stop + 1) for s in sl)
-        ids = self.ids[inner]
-        phi = self.phi[inner]
-        prof = seed_profile(rr)
-        take = (prof > 0) & ((ids == grain) | ((ids == 0) & (rr <= 1.0) & (self.labels[sl] == grain)))
-        ids[take] = pid
-        phi[take] = np.maximum(phi[take], prof[take])
+        self._place_seed(centre, grain, pid)
         self.n_plates += 1
         return pid
 
@@ -463,8 +460,7 @@ class Bainite(Martensite):
                 pos = self._to_cells(s.position)
                 if len(pos) != 3:
                     raise CaseError(f"nucleation.seeds.position = {s.position}: expected 3 coordinates")
-                cell = tuple(np.clip(np.rint(pos).astype(int), 0, np.array(self.grid.shape) - 1))
-                grain = int(self.labels[cell])
+                grain = int(self._value_at(self.labels, self._global_cell(pos)))
                 v = s.variant if isinstance(s.variant, int) else int(self.rng.integers(1, 25))
                 self.add_subunit(pos, grain, v)
         if (nuc.boundary_every and self.n_boundary_nuclei < nuc.boundary_max and step >= nuc.boundary_start
@@ -477,25 +473,33 @@ class Bainite(Martensite):
     def _boundary_trial(self) -> None:
         """One grain-boundary nucleation trial: a random boundary cell next to austenite of
         its grain; accepted if ΔG_m(c) < G_N and growth is possible there (T0′)."""
-        cell = self._random_boundary_cell()
+        found = self._random_boundary_cell()
         self.counts[0] += 1
-        if cell is None:
+        if found is None:
             return
-        x = float(self.grid.interior(self.c)[cell])
+        cell, grain = found
+        x = float(self._value_at(self.grid.interior(self.c), cell))
         dgm, _ = self.db.nucleation_driving_force(float(np.clip(x, self.xlo, self.xhi)), self.T)
         if float(dgm) < self.G_N() and bool(self.growth_possible(x)):
-            grain = int(self.labels[cell])
             self.add_subunit(np.array(cell, dtype=float), grain, int(self.rng.integers(1, 25)))
             self.n_boundary_nuclei += 1
             self.counts[1] += 1
 
     def _autocatalysis(self) -> None:
-        """Random trials next to each sheaf (see the module docstring)."""
+        """Random trials next to each sheaf (see the module docstring).
+
+        Per trial: a random ferrite cell of the sheaf (from the list of the whole grid in
+        global C order), a random direction and distance, and the acceptance number; a
+        sheaf stops at its first accepted trial. Distributed, every rank draws all trials
+        of a sheaf, the ranks owning the drawn cells supply them and test the trial sites,
+        and the generator is rewound to just after the first accepted trial, as a serial
+        loop leaves it."""
         ac = self.case.autocatalysis
-        ids = self.grid.interior(self.ids)
-        phi = self.grid.interior(self.phi)
-        cint = self.grid.interior(self.c)
-        shape = np.array(self.grid.shape)
+        g = self.grid
+        ids = g.interior(self.ids)
+        phi = g.interior(self.phi)
+        cint = g.interior(self.c)
+        shape = np.array(g.global_shape)
         first = self.n_grains + 1
         lo, hi = ac.distance_cells
         for s in range(self.n_sheaves):
@@ -505,26 +509,46 @@ class Bainite(Martensite):
             if ac.sequential and np.any(self.active[first + members]):
                 continue
             cells = np.flatnonzero(np.isin(ids, first + members) & (phi > 0.5))
-            if cells.size == 0:
+            total, off = self._list_offset(cells)
+            if total == 0:
                 continue
             grain = int(self.sheaf_grain[s])
-            for _ in range(ac.trials):
-                self.counts[2] += 1
-                base = np.array(np.unravel_index(int(cells[self.rng.integers(cells.size)]), ids.shape), dtype=float)
+            state = self.rng.bit_generator.state
+
+            def draw():
+                k = int(self.rng.integers(total))
                 d = self.rng.normal(size=3)
                 d *= self.rng.uniform(lo, hi) / max(np.linalg.norm(d), 1e-12)
+                return k, d, self.rng.random()
+
+            trials = [draw() for _ in range(ac.trials)]
+            bases = self._list_cells(cells, off, [t[0] for t in trials]).astype(float)
+            accepted = None
+            for t, ((_, d, u), base) in enumerate(zip(trials, bases)):
                 pos = base + d
-                cell = tuple(np.rint(pos).astype(int))
-                u = self.rng.random()
+                cell = tuple(int(v) for v in np.rint(pos).astype(int))
                 if any(ci < 1 or ci >= n - 1 for ci, n in zip(cell, shape)):
                     continue
-                if ids[cell] != grain:
+                i = cell[0] - g.i0
+                if not 0 <= i < g.shape[0]:
+                    continue  # another rank's site
+                loc = (i, cell[1], cell[2])
+                if ids[loc] != grain:
                     continue
-                x = float(cint[cell])
+                x = float(cint[loc])
                 if bool(self.growth_possible(x)) and u < float(self.acceptance(x)):
-                    self.add_subunit(pos, grain, int(self.sheaf_variant[s]), sheaf=s)
-                    self.counts[3] += 1
+                    accepted = t
                     break
+            accepted = self._first_index(accepted)
+            if accepted is None:
+                self.counts[2] += ac.trials
+                continue
+            self.counts[2] += accepted + 1
+            self.rng.bit_generator.state = state
+            for _ in range(accepted + 1):
+                draw()
+            self.add_subunit(bases[accepted] + trials[accepted][1], grain, int(self.sheaf_variant[s]), sheaf=s)
+            self.counts[3] += 1
 
     # ----------------------------------------------------------------------------------
     def advance(self, nsteps: int) -> None:
@@ -542,20 +566,28 @@ class Bainite(Martensite):
         coef = self.dt / self.dx**2
         if self.step == 0 and not self.history["step"]:
             self._record()
-        for _ in range(nsteps):
-            if self.step > 0:
-                self._nucleate(self.step)
+        g, cg = self.grid, self.cgrid
+        i0 = g.i0
+
+        def update(i_lo, i_hi):
             phi_step(self.phi, self.ids, self.c, self._phi2, self._ids2, self.dforce, self.parent, self.Q, self.P,
                      self.active, self.hit, self.centre_ids, hit_r2, self.n_grains, self.w, self.a_lap,
                      self.a_well, self.S, pf.mobility, self.dt, pf.claim_threshold, self.Qa, self.db.bcc, self.Qg,
-                     self.db.fcc, self.vm, self.E, self.xlo, self.xhi)
-            # carbon with the φ of the start of the step (explicit Euler for both)
+                     self.db.fcc, self.vm, self.E, self.xlo, self.xhi, i0, i_lo, i_hi)
+            carbon_update(self.c, self._mu, self._mob, self._c2, coef, i_lo, i_hi)
+
+        for _ in range(nsteps):
+            if self.step > 0:
+                self._nucleate(self.step)
+            reqs = g.exchange_begin(self.phi) + g.exchange_begin(self.ids)
+            # carbon with the φ of the start of the step (explicit Euler for both); μ and M
+            # are pointwise: computed while the φ/ids halos travel, then their ghosts
+            # (boundary condition) and halos
             carbon_potential(self.phi, self.c, self._mu, self._mob, self.Qa, self.db.bcc, self.Qg, self.db.fcc,
                              constant, Mc, self.D_a, self.D_g, self.RT, self.xlo, self.xhi,
                              self.fast_mu)
-            self.cgrid.fill(self._mu)
-            self.cgrid.fill(self._mob)
-            carbon_update(self.c, self._mu, self._mob, self._c2, coef)
+            reqs += cg.fill_begin(self._mu) + cg.fill_begin(self._mob)
+            self.overlap(reqs, update)
             self.phi, self._phi2 = self._phi2, self.phi
             self.ids, self._ids2 = self._ids2, self.ids
             self.c, self._c2 = self._c2, self.c
@@ -564,14 +596,17 @@ class Bainite(Martensite):
             # life cycle
             n = self.n_plates
             if n:
+                if g.distributed:  # a sub-unit touched a boundary on some rank
+                    self.hit[first:first + n] = allreduce_array(self.comm, self.hit[first:first + n], "max")
                 act = self.active[first:first + n]
                 age = self.step - self.plate_step[:n]
                 stop = (act == 1) & ((age >= sub.lifetime_steps) |
                                      ((self.hit[first:first + n] == 1) if sub.stop_at_boundary else False))
                 if self.step % 50 == 0:
                     # a nucleus that has dissolved (no cell with φ > 0.5 after 50 steps) stops
-                    vol = np.bincount(np.maximum(self.grid.interior(self.ids)[self.grid.interior(self.phi) > 0.5]
+                    vol = np.bincount(np.maximum(g.interior(self.ids)[g.interior(self.phi) > 0.5]
                                                  - first, -1) + 1, minlength=n + 1)[1:n + 1]
+                    vol = allreduce_array(self.comm, vol)
                     stop |= (act == 1) & (age >= 50) & (vol == 0)
                 if stop.any():
                     act[stop] = 0
@@ -592,20 +627,25 @@ class Bainite(Martensite):
 
     # ----------------------------------------------------------------------------------
     # analysis
+    def _phase_sums(self) -> np.ndarray:
+        """[ferrite cells, Σc ferrite, Σc austenite, Σc] over the grid, each added per
+        x-plane in global plane order (the same bits on any number of ranks)."""
+        planes = phase_planes(self.phi, self.c)
+        return np.array([self.global_sum(np.ascontiguousarray(planes[:, k])) for k in range(4)])
+
     def total_carbon(self) -> float:
         """Σ c over the cells (moles of C per mole of atoms × cells; conserved)."""
-        return float(np.sum(self.grid.interior(self.c)))
+        return float(self._phase_sums()[3])
 
     def phase_compositions(self) -> tuple[float, float, float]:
         """(bainite fraction (φ > 0.5), mean c of the austenite (φ ≤ 0.5), mean c of the
         ferrite (φ > 0.5)); NaN where a phase is absent."""
-        phi = self.grid.interior(self.phi)
-        c = self.grid.interior(self.c)
-        fer = phi > 0.5
-        nf = int(np.count_nonzero(fer))
-        f = nf / phi.size
-        xa = float(c[~fer].mean()) if nf < phi.size else math.nan
-        xf = float(c[fer].mean()) if nf else math.nan
+        nf, sf, sa, _ = self._phase_sums()
+        n = self.grid.n_cells_global
+        nf = int(nf)
+        f = nf / n
+        xa = float(sa / (n - nf)) if nf < n else math.nan
+        xf = float(sf / nf) if nf else math.nan
         return f, xa, xf
 
     def bainite_fraction(self) -> float:
@@ -638,7 +678,7 @@ class Bainite(Martensite):
         from .martensite_analysis import second_moments
 
         cnt, mean, M = second_moments(self.grid.interior(self.ids), self.grid.interior(self.phi) > 0.5,
-                                      self.n_grains + 1 + p, 1)
+                                      self.n_grains + 1 + p, 1, self.comm, self.grid.i0)
         w, v = np.linalg.eigh(M[0])
         semi = np.sqrt(5 * np.maximum(w, 0))
         return mean[0], v[:, 0], v[:, 2], semi[0], semi[2]
@@ -647,20 +687,30 @@ class Bainite(Martensite):
         """c and K(c) along the normal and along the length axis of sub-unit ``p``,
         through its centroid (nearest-cell sampling); distances in cells."""
         centre, nrm, lng, _, _ = self.subunit_axes(p)
-        L = half_length_cells or max(self.grid.shape) // 2
+        g = self.grid
+        L = half_length_cells or max(g.global_shape) // 2
         s = np.arange(-L, L + 1, dtype=float)
-        c = self.grid.interior(self.c)
-        K = self.grid.interior(self.driving_force_map())
+        c = g.interior(self.c)
+        K = g.interior(self.driving_force_map())
         out = {"distance_cells": s}
-        shape = np.array(self.grid.shape)
+        shape = np.array(g.global_shape)
         for name, ax in (("normal", nrm), ("length", lng)):
             pts = np.rint(centre[None] + s[:, None] * ax[None]).astype(int)
             ok = np.all((pts >= 0) & (pts < shape), axis=1)
             pts = np.clip(pts, 0, shape - 1)
-            cv = np.where(ok, c[pts[:, 0], pts[:, 1], pts[:, 2]], np.nan)
-            kv = np.where(ok, K[pts[:, 0], pts[:, 1], pts[:, 2]], np.nan)
-            out[f"c_{name}"] = cv
-            out[f"driving_force_{name}_J_m3"] = kv
+            # each point from the rank that owns it (NaN outside the grid)
+            mine = ok & (pts[:, 0] >= g.i0) & (pts[:, 0] < g.i0 + g.shape[0])
+            vals = np.full((len(s), 2), np.nan)
+            q = pts[mine]
+            vals[mine, 0] = c[q[:, 0] - g.i0, q[:, 1], q[:, 2]]
+            vals[mine, 1] = K[q[:, 0] - g.i0, q[:, 1], q[:, 2]]
+            if self.comm.size > 1:
+                owner = np.array([g.owner(int(i)) for i in pts[:, 0]])
+                every = self.comm.allgather(vals)
+                vals = np.array([every[r][k] for k, r in enumerate(owner)]).reshape(len(s), 2)
+                vals[~ok] = np.nan
+            out[f"c_{name}"] = vals[:, 0]
+            out[f"driving_force_{name}_J_m3"] = vals[:, 1]
         return out
 
     def sheaves(self) -> dict[str, np.ndarray]:
@@ -671,24 +721,29 @@ class Bainite(Martensite):
                 "n_subunits": cnt.astype(np.int64)}
 
     # ----------------------------------------------------------------------------------
-    def frame(self) -> GridFrame:
+    def frame(self) -> GridFrame | None:
         g = self.grid
-        return GridFrame(
-            fields={"phi": g.interior(self.phi).copy(), "c": g.interior(self.c).copy(),
-                    "grain_id": g.interior(self.ids).astype(np.float64),
-                    "driving_force": g.interior(self.driving_force_map()).copy()},
-            spacing=(self.dx,) * 3, length_unit="m",
-            units={"phi": "1", "c": "mole fraction", "grain_id": "1", "driving_force": "J/m^3"},
-        )
+        return self._gathered_frame(
+            {"phi": g.interior(self.phi).copy(), "c": g.interior(self.c).copy(),
+             "grain_id": g.interior(self.ids).astype(np.float64),
+             "driving_force": g.interior(self.driving_force_map()).copy()},
+            {"phi": "1", "c": "mole fraction", "grain_id": "1", "driving_force": "J/m^3"})
 
-    _STATE = ("phi", "ids", "c", "parent", "Q", "P", "active", "hit", "centre_ids", "plate_variant", "plate_step",
-              "plate_stop", "plate_aspect", "plate_K", "plate_sheaf", "plate_normal_pred", "plate_centre",
-              "sheaf_variant", "sheaf_grain", "labels", "base_ids", "counts")
+    @property
+    def fields(self) -> dict[str, np.ndarray]:
+        return {"phi": self.phi, "ids": self.ids, "c": self.c, "dforce": self.dforce}
+
+    _FIELDS = ("phi", "ids", "c", "labels", "base_ids")
+    _TABLES = ("parent", "Q", "P", "active", "hit", "centre_ids", "plate_variant", "plate_step", "plate_stop",
+               "plate_aspect", "plate_K", "plate_sheaf", "plate_normal_pred", "plate_centre", "sheaf_variant",
+               "sheaf_grain", "counts")
+    _RANGES = (("phi", -0.1, 1.1), ("c", -1e-6, 1.0))
     _HIST = ("step", "time_s", "bainite_fraction", "x_austenite_mean", "x_ferrite_mean", "n_subunits", "n_growing",
              "carbon_rel_change")
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        out = {k: getattr(self, k) for k in self._STATE}
+        """Global interior fields (gathered on rank 0), the sub-unit and sheaf tables."""
+        out = {**self._gather_fields(), **{k: getattr(self, k) for k in self._TABLES}}
         out["grain_G"] = self.G
         out["scalars"] = np.array([self.n_plates, self.n_sheaves, self.n_boundary_nuclei], dtype=np.int64)
         out["carbon0"] = np.array([self.carbon0])
@@ -696,7 +751,9 @@ class Bainite(Martensite):
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        for k in self._STATE:
+        """Restore from a checkpoint written on any number of ranks."""
+        self._load_fields(arrays)
+        for k in self._TABLES:
             getattr(self, k)[...] = arrays[k]
         self.G = np.array(arrays["grain_G"])
         self.n_plates, self.n_sheaves, self.n_boundary_nuclei = (int(v) for v in arrays["scalars"])
@@ -704,26 +761,6 @@ class Bainite(Martensite):
         h = np.asarray(arrays["history"])
         ints = {"step", "n_subunits", "n_growing"}
         self.history = {k: [int(v) if k in ints else float(v) for v in h[i]] for i, k in enumerate(self._HIST)}
-
-    def check(self) -> None:
-        """Finite state (the history may hold NaN: no ferrite yet), φ within [−0.1, 1.1]
-        and c ≥ −1e-6 (an explicit step beyond its limit overshoots first)."""
-        from ..errors import ModelRangeError
-
-        for name, arr in self.state_arrays().items():
-            a = np.asarray(arr)
-            if name == "history" or a.dtype.kind != "f":
-                continue
-            bad = ~np.isfinite(a)
-            if bad.any():
-                idx = np.unravel_index(int(np.argmax(bad)), a.shape)
-                raise ModelRangeError(name, idx, self.step, value=float(a[idx]))
-        for name, arr, lo, hi in (("phi", self.phi, -0.1, 1.1), ("c", self.c, -1e-6, 1.0)):
-            v = self.grid.interior(arr)
-            bad = (v < lo) | (v > hi)
-            if bad.any():
-                idx = np.unravel_index(int(np.argmax(bad)), v.shape)
-                raise ModelRangeError(name, idx, self.step, what=f"left [{lo:g}, {hi:g}]", value=float(v[idx]))
 
     def diagnostics(self) -> dict[str, float]:
         f, xa, xf = self.phase_compositions()
