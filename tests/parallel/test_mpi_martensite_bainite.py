@@ -5,7 +5,7 @@ continues on 1 and on 4 ranks to the same result.
 Both cases are small (16 × 12 × 12 cells, 40 steps) but exercise what is not a stencil:
 plates/sub-units straddle the rank boundaries (x = 4, 8, 12 on 4 ranks; asserted), nuclei
 are placed at random boundary cells during the run (before and after the restart step),
-and bainite's sub-units stop (lifetime, boundary contact) and nucleate autocatalytically.
+and bainite's sub-units stop (lifetime, boundary contact seen on another rank) and nucleate autocatalytically.
 The grains are split along y so that slab boundaries cut through them.
 """
 from __future__ import annotations
@@ -48,7 +48,7 @@ BAINITE = {
     "carbon": {"diffusivity_ferrite_m2_s": 2e-6, "diffusivity_austenite_m2_s": 2e-7},
     "microstructure": GRAINS,
     "nucleation": {"boundary_every": 6, "boundary_max": 3},
-    "subunits": {"lifetime_steps": 12},
+    "subunits": {"lifetime_steps": 12, "boundary_clearance_cells": 2.0},  # most stop at a boundary
     "autocatalysis": {"every": 5, "trials": 40, "sharpness": 1.0, "sequential": False},
     "analysis": {"record_every": 5},
 }
