@@ -8,8 +8,9 @@ step of the model (Allen–Cahn: 7-point stencil + halo exchange of two x-planes
 per step; martensite: the 27-point plate update with the halos of φ and ids; bainite: the
 sub-unit update and the carbon equation, halos of φ, ids, μ and M, the per-step reduction
 of the boundary-contact flags), and measures the MPI ping-pong latency and bandwidth
-between two ranks. Martensite and bainite start from three nuclei spread along x (each
-rank has plate cells to update) and place no more during the timed steps. The model
+between two ranks. Martensite and bainite start from one nucleus per n/2 planes along x
+(the same plate work per rank in the weak-scaling runs) and place no more during the
+timed steps. The model
 
     t_step(p) = t_cell · N/p + 2 · (α + β · B_halo),   B_halo = (ny+2)(nz+2) · 8 bytes
 
@@ -37,10 +38,13 @@ def _case(model, n_x, n, steps):
         return {"model": "allen_cahn", "run": {"steps": steps},
                 "grid": {"shape": [n_x, n, n], "boundary": "periodic"},
                 "allen_cahn": {"kappa": 1.0}, "initial": {"type": "noise", "value": 0.5, "amplitude": 0.1}}
-    seeds = [{"position": [x, 0.5, 0.5], "variant": v} for x, v in ((0.2, 1), (0.5, 5), (0.8, 9))]
+    # one nucleus per n/2 planes along x (at the centre of each block): the same work per
+    # rank in the weak-scaling runs
+    half = n // 2
+    seeds = [{"position": [b * half + half / 2 - 0.5, n / 2 - 0.5, n / 2 - 0.5], "variant": 1 + 4 * b % 24}
+             for b in range(n_x // half)]
     common = {"run": {"steps": steps}, "grid": {"shape": [n_x, n, n]},
-              "microstructure": {"coordinates": "fraction", "orientations": [[0.0, 0.0, 0.0]]},
-              "nucleation": {"seeds": seeds}}
+              "microstructure": {"orientations": [[0.0, 0.0, 0.0]]}, "nucleation": {"seeds": seeds}}
     if model == "martensite":
         return {"model": "martensite", **common, "material": {"K_J_m3": -3.6e9, "shear_modulus_Pa": 72e9}}
     return {"model": "bainite", **common,
