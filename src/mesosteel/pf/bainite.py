@@ -50,7 +50,6 @@ from . import martensite_theory as th
 from .base import kernel_threads
 from .bainite_kernel import (carbon_potential, carbon_update, driving_force_field, fast_potential_ok,
                              phase_planes, phi_step)
-from .grid import Grid
 from .martensite import (AnalysisConfig, GrainsConfig, Martensite, MartensiteGridConfig,
                          PhaseFieldConfig, _sym6)
 from .martensite_kernel import isotropic_weights
