@@ -542,15 +542,15 @@ class Martensite(GridModel):
     def _advance(self, nsteps: int, rec: int) -> None:
         g = self.grid
         pf = self.case.phase_field
+
+        def update(i_lo, i_hi):
+            step_kernel(self.phi, self.ids, self._phi2, self._ids2, self.dforce, self.parent, self.Q,
+                        self.n_grains, self.w, self.stencil, self.a_lap, self.a_well, self.S,
+                        pf.mobility, self.dt, pf.claim_threshold, i_lo, i_hi)
+
         for _ in range(nsteps):
             if self.step > 0:
                 self._nucleate(self.step)
-
-            def update(i_lo, i_hi):
-                step_kernel(self.phi, self.ids, self._phi2, self._ids2, self.dforce, self.parent, self.Q,
-                            self.n_grains, self.w, self.stencil, self.a_lap, self.a_well, self.S,
-                            pf.mobility, self.dt, pf.claim_threshold, i_lo, i_hi)
-
             # halos of φ and ids in flight while the planes that need none are updated
             self.overlap(g.exchange_begin(self.phi) + g.exchange_begin(self.ids), update)
             self.phi, self._phi2 = self._phi2, self.phi
