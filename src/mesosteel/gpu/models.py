@@ -159,8 +159,6 @@ class MartensiteCuda(_Resident, Martensite):
     """
 
     _device_fields = ("phi", "ids", "dforce")
-    #: one rank only: the device loop has no halo exchange (the CPU model's is distributed)
-    distributed = False
     phi = _resident("phi")
     ids = _resident("ids")
     dforce = _resident("dforce")
