@@ -101,7 +101,7 @@ def test_other_kernels(kernel, h, sod):
 def test_sod_2d_strip():
     """The 2D tube (a strip periodic in y, 6,240 particles, ~20 s): same acceptance as 1D;
     the transverse velocity stays ≪ u* (lattice symmetry) and y-momentum at round-off."""
-    m = build(case_dict("sph_sod_2d"))
+    m = build(case_dict("sph_sod_2d_strip"))
     e0 = m.energies()["total_J"]
     m.advance(400)
     assert m.time == T_END

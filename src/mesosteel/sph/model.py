@@ -143,14 +143,20 @@ class HotSpot(StrictModel):
 
 
 class BlockConfig(StrictModel):
-    """A ``[[block]]``: particles on a Cartesian lattice filling ``[lo_m, hi_m)``, at
-    ``lo + (k + 1/2) spacing``."""
+    """A ``[[block]]``: particles filling ``[lo_m, hi_m)``, on a Cartesian lattice at
+    ``lo + (k + 1/2) spacing`` or (``placement = "random"``) as many points as that lattice
+    holds, scattered uniformly (Fig. 4.15)."""
 
     kind: Literal["fluid", "fixed", "virtual"] = Field("fluid", description="fluid, fixed (does not move) or virtual (wall)")
     fluid: str | None = Field(None, description="name of a [fluids.<name>] section (not for virtual blocks)")
     lo_m: list[float] = Field(description="lower corner of the region [m]")
     hi_m: list[float] = Field(description="upper corner of the region [m]")
     spacing_m: float | list[float] = Field(description="lattice spacing [m] (one value or one per axis)")
+    placement: Literal["lattice", "random"] = Field(
+        "lattice", description="lattice: points at lo + (k + 1/2) spacing; random: as many points as that lattice "
+        "holds, drawn uniformly in [lo_m, hi_m) from the run's RNG (run.seed), with the lattice's particle mass. "
+        "Blocks with the same lo_m, hi_m and spacing_m share one random draw, so that a disc inside/outside "
+        "pair splits one scatter (thesis Fig. 4.15)")
     density_kg_m3: float = Field(1.0, gt=0, description="density; particle mass = density x cell volume [kg/m^3]")
     velocity_m_s: list[float] | None = Field(None, description="initial velocity [m/s]")
     pressure_Pa: float | None = Field(None, description="initial pressure (ideal gas: sets U = P/((γ−1)ρ)) [Pa]")
@@ -246,6 +252,14 @@ def _lattice(lo, hi, spacing, dim, key) -> np.ndarray:
     return lattice(lo, hi, spacing, dim)
 
 
+def _scatter(n: int, lo: np.ndarray, hi: np.ndarray, dim: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points drawn uniformly in ``[lo, hi)`` on the first ``dim`` axes, as (n, 3) [m]
+    (random placement of a block; the draw order is fixed, so a seed reproduces it)."""
+    pts = np.zeros((n, 3))
+    pts[:, :dim] = lo[:dim] + rng.random((n, dim)) * (hi[:dim] - lo[:dim])
+    return pts
+
+
 def _alias(field: str, doc: str):
     """Short model attribute for a particle array (``model.pos`` is ``model.particles.position``)."""
     return property(lambda self: getattr(self.particles, field),
@@ -327,6 +341,7 @@ class SPH(Model):
 
         # particles ------------------------------------------------------------------
         parts = []
+        scatters: dict[tuple, np.ndarray] = {}   # random draws by region and spacing
         for b_i, blk in enumerate(case.block):
             key = f"block[{b_i}]"
             lo = _vec(blk.lo_m, d, f"{key}.lo_m")
@@ -334,6 +349,11 @@ class SPH(Model):
             sp = blk.spacing_m if isinstance(blk.spacing_m, list) else [blk.spacing_m] * d
             sp = _vec(sp, d, f"{key}.spacing_m")
             pts = _lattice(lo, hi, sp, d, key)
+            if blk.placement == "random":
+                region = (tuple(lo), tuple(hi), tuple(sp))
+                if region not in scatters:
+                    scatters[region] = _scatter(pts.shape[0], lo, hi, d, self.rng)
+                pts = scatters[region].copy()
             if blk.disc != "none":
                 if blk.disc_center_m is None or blk.disc_radius_m is None:
                     raise CaseError(f"{key}.disc = {blk.disc!r} needs disc_center_m and disc_radius_m")
