@@ -99,7 +99,8 @@ def test_other_kernels(kernel, h, sod):
 
 @pytest.mark.slow
 def test_sod_2d_strip():
-    """The 2D tube (a strip periodic in y, 6,240 particles, ~20 s): same acceptance as 1D;
+    """The 2D tube reduced (`sph_sod_2d_strip`: a strip periodic in y, 6,240 particles,
+    ~20 s): same acceptance as 1D;
     the transverse velocity stays ≪ u* (lattice symmetry) and y-momentum at round-off."""
     m = build(case_dict("sph_sod_2d_strip"))
     e0 = m.energies()["total_J"]
@@ -110,3 +111,32 @@ def test_sod_2d_strip():
     fl = m.kind == 0
     assert np.abs(m.vel[fl, 1]).max() < 0.01 * 0.6731            # measured 0.004 m/s
     assert abs(m.momentum()[1]) < 1e-14
+
+
+@pytest.mark.slow
+def test_sod_2d_full_size():
+    """Thesis Fig. 4.19 at its size: 200 x 200 particles (Δx = 0.00375) left and 100 x 100
+    (Δx = 0.0075) right of equal mass 1.40625e-5 kg/m on 1.5 x 0.75 m, h = 0.01 (support
+    0.02), periodic in y (~35 s on one core). Same acceptance as 1D: L1(ρ) ≤ 0.01 (measured
+    0.0059), the shock of the y-averaged profile within 1 % of its path or two right-state
+    spacings (measured 1.0464 vs 1.0469), energy to 0.1 % (measured 1.5e-6)."""
+    m = build(case_dict("sph_sod_2d"))
+    fl = m.kind == 0
+    assert int((fl & (m.pos[:, 0] < X0)).sum()) == 40000 and int((fl & (m.pos[:, 0] > X0)).sum()) == 10000
+    assert np.ptp(m.mass[fl]) == 0.0 and m.mass[0] == pytest.approx(1.40625e-5, rel=1e-12)
+    e0 = m.energies()["total_J"]
+    m.advance(400)
+    assert m.time == T_END
+    assert l1_error(m) <= 0.01
+    ex = solve((1.0, 0.0, 1.0), (0.25, 0.0, 0.1795), 1.4)
+    bins = np.arange(0.95, 1.15 + 1e-9, 0.0075)           # right-state spacing bins
+    c = 0.5 * (bins[1:] + bins[:-1])
+    k_of = np.digitize(m.pos[fl, 0], bins) - 1
+    prof = np.array([m.rho[fl][k_of == k].mean() for k in range(c.size)])
+    mid = 0.5 * (ex.rho_star_right + 0.25)
+    k = np.nonzero(prof > mid)[0].max()
+    x_shock = c[k] + (prof[k] - mid) / (prof[k] - prof[k + 1]) * (c[k + 1] - c[k])
+    travelled = ex.speeds["right_shock"] * T_END
+    assert abs(x_shock - (X0 + travelled)) <= max(0.01 * travelled, 2 * 0.0075)
+    assert abs(m.energies()["total_J"] - e0) <= 1e-3 * abs(e0)
+    assert np.abs(m.vel[fl, 1]).max() < 0.01 * 0.6731            # measured 0.0013 m/s
