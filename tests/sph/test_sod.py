@@ -117,7 +117,7 @@ def test_sod_2d_strip():
 def test_sod_2d_full_size():
     """Thesis Fig. 4.19 at its size: 200 x 200 particles (Δx = 0.00375) left and 100 x 100
     (Δx = 0.0075) right of equal mass 1.40625e-5 kg/m on 1.5 x 0.75 m, h = 0.01 (support
-    0.02), periodic in y (~35 s on one core). Same acceptance as 1D: L1(ρ) ≤ 0.01 (measured
+    0.02), periodic in y (~25 s of CPU time). Same acceptance as 1D: L1(ρ) ≤ 0.01 (measured
     0.0059), the shock of the y-averaged profile within 1 % of its path or two right-state
     spacings (measured 1.0464 vs 1.0469), energy to 0.1 % (measured 1.5e-6)."""
     m = build(case_dict("sph_sod_2d"))
