@@ -67,8 +67,13 @@ def _bin_particles(pos, lo, size, nbin, dim, periodic):
 
 @nb.njit(cache=True, inline="always")
 def _sep(d, length, periodic):
+    # minimum image: positions on periodic axes are wrapped into the box by bind(), so
+    # |d| < length and one image is enough (the support must be below half the box)
     if periodic:
-        d -= length * np.round(d / length)
+        if d > 0.5 * length:
+            d -= length
+        elif d < -0.5 * length:
+            d += length
     return d
 
 
@@ -84,7 +89,8 @@ def _bin_range(b, nb_, periodic):
 
 
 @nb.njit(cache=True, parallel=True)
-def _cell_sum(val, coef, pos, start, order, lo, dx, shape, length, periodic, nbin, size, dim, code, h, out, norm):
+def _cell_sum(val, coef, pos, start, lo, dx, shape, length, periodic, nbin, size, dim, code, h, out, norm):
+    # val, coef, pos in bin order: the particles of a bin are contiguous in memory
     ncell = shape[0] * shape[1] * shape[2]
     nyz = shape[1] * shape[2]
     for c in nb.prange(ncell):
@@ -112,8 +118,7 @@ def _cell_sum(val, coef, pos, start, order, lo, dx, shape, length, periodic, nbi
                         flat = q1 * nbin[0] + q0
                     if dim > 2:
                         flat = (q2 * nbin[1] + q1) * nbin[0] + q0
-                    for s_ in range(start[flat], start[flat + 1]):
-                        p = order[s_]
+                    for p in range(start[flat], start[flat + 1]):
                         d0 = _sep(xc0 - pos[p, 0], length[0], periodic[0])
                         r2 = d0 * d0
                         if dim > 1:
@@ -211,6 +216,9 @@ class Transfer:
         nbin = np.maximum(1, np.floor(self.length / self.support).astype(np.int64))
         self.nbin = nbin
         self.size = self.length / nbin  # bins at least the support wide
+        if any(self.periodic[a] and 2 * self.support > self.length[a] for a in range(self.dim)):
+            raise CaseError(f"transfer: the kernel support {self.support:g} exceeds half the periodic box; "
+                            "reduce h or enlarge the grid")
         self.pos = None
 
     # --- configuration --------------------------------------------------------------
@@ -221,8 +229,12 @@ class Transfer:
             raise ValueError(f"pos must be (N, {self.dim})")
         self.pos = np.zeros((pos.shape[0], 3))
         self.pos[:, : self.dim] = pos
+        for a in range(self.dim):  # periodic axes: into the box (minimum image needs it)
+            if self.periodic[a]:
+                self.pos[:, a] = self.lo[a] + np.mod(self.pos[:, a] - self.lo[a], self.length[a])
         self.volume = np.ascontiguousarray(volume, dtype=np.float64)
         self.start, self.order = _bin_particles(self.pos, self.lo, self.size, self.nbin, self.dim, self.periodic)
+        self._spos = np.ascontiguousarray(self.pos[self.order])
         self._S_c = self._S_p = None
 
     @property
@@ -243,8 +255,9 @@ class Transfer:
     def _to_cells(self, val, coef):
         n = int(np.prod(self.shape))
         out, norm = np.empty(n), np.empty(n)
-        _cell_sum(np.ascontiguousarray(val, dtype=np.float64), np.ascontiguousarray(coef, dtype=np.float64),
-                  self.pos, self.start, self.order, self.lo, self.dx, self.shape, self.length, self.periodic,
+        o = self.order
+        _cell_sum(np.asarray(val, dtype=np.float64)[o], np.asarray(coef, dtype=np.float64)[o],
+                  self._spos, self.start, self.lo, self.dx, self.shape, self.length, self.periodic,
                   self.nbin, self.size, self.dim, self.code, self.h, out, norm)
         return out, norm
 
