@@ -27,7 +27,7 @@ import numba as nb
 import numpy as np
 
 from .kernels import kernel_dwdr, kernel_w
-from .neighbours import min_image
+from .neighbours import cell_runs, min_image
 
 
 @nb.njit(cache=True, parallel=True)
@@ -49,110 +49,267 @@ def summation_density(pos, mass, kind, offsets, idx, length, periodic, kcode, h,
         rho[i] = s
 
 
+@nb.njit(cache=True, inline="always")
+def _chunk(k, nchunk, n):
+    """Slots ``[lo, hi)`` of chunk ``k`` of ``nchunk`` over ``n`` slots."""
+    return k * n // nchunk, (k + 1) * n // nchunk
+
+
+@nb.njit(cache=True, inline="always")
+def _nchunks(n):
+    """Chunks of the parallel slot loops (split evenly among the threads), one cell-range
+    buffer each."""
+    return min(n, 256)
+
+
 @nb.njit(cache=True, parallel=True)
-def rates(pos, vel, vcont, mass, rho, p, c, T, ftype, kind, offsets, idx, length, periodic,
+def gather(order, vel, rho, p, c, T, mass, ftype, kind, svel, srho, sp_r2, sc, sT, smass, sftype, skind):
+    """Copy the particle arrays into slot order (slot ``s`` ← particle ``order[s]``) for
+    the cell pair loops; ``sp_r2`` = P/ρ² [m^2/s^2]."""
+    for s in nb.prange(order.shape[0]):
+        i = order[s]
+        svel[s, 0] = vel[i, 0]
+        svel[s, 1] = vel[i, 1]
+        svel[s, 2] = vel[i, 2]
+        srho[s] = rho[i]
+        sp_r2[s] = p[i] / (rho[i] * rho[i])
+        sc[s] = c[i]
+        sT[s] = T[i]
+        smass[s] = mass[i]
+        sftype[s] = ftype[i]
+        skind[s] = kind[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def summation_density_cells(order, start, scell, ncell, spos, mass, kind, length, periodic, radius, kcode, h, dim,
+                            rho):
+    """:func:`summation_density` (Eq. 4.5) over the cells of a
+    :class:`~mesosteel.sph.neighbours.CellList` (``spos`` in slot order, ``mass``,
+    ``kind`` and ``rho`` in particle order), summed in the same order."""
+    n = spos.shape[0]
+    w0 = kernel_w(kcode, 0.0, h, dim)
+    r2max = radius * radius
+    nchunk = _nchunks(n)
+    for k in nb.prange(nchunk):
+        runs = np.empty((27, 2), np.uint64)  # unsigned slots: no negative-index wraparound in the loads
+        prev = -1
+        nr = 0
+        lo, hi = _chunk(k, nchunk, n)
+        for s in range(lo, hi):
+            us = np.uint64(s)
+            i = order[s]
+            if kind[i] == 2:
+                continue
+            if scell[s] != prev:
+                prev = scell[s]
+                nr = cell_runs(prev, ncell, periodic, start, runs)
+            acc = mass[i] * w0
+            for q in range(nr):
+                for t in range(runs[q, 0], runs[q, 1]):
+                    j = order[t]
+                    if t == us or kind[j] == 2:
+                        continue
+                    dx = min_image(spos[s, 0] - spos[t, 0], length[0], periodic[0])
+                    dy = min_image(spos[s, 1] - spos[t, 1], length[1], periodic[1])
+                    dz = min_image(spos[s, 2] - spos[t, 2], length[2], periodic[2])
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 < r2max:
+                        acc += mass[j] * kernel_w(kcode, np.sqrt(r2), h, dim)
+            rho[i] = acc
+
+
+@nb.njit(cache=True, inline="always")
+def _xsph_term(kind_j, wall_friction, xsph_eps, wij, mi, rhoi, mj, rhoj, vi0, vi1, vi2, vj0, vj1, vj2):
+    """The term of particle j in the XSPH sum of Eq. 4.57 (zero-velocity virtual
+    neighbours with friction): returns ε (m_j/ρ̄_ij) W_ij (v_j − v_i) (3 components)."""
+    if kind_j == 2:
+        if not wall_friction:
+            return 0.0, 0.0, 0.0
+        fac = xsph_eps * mi / rhoi * wij
+        return -fac * vi0, -fac * vi1, -fac * vi2
+    fac = xsph_eps * mj / (0.5 * (rhoi + rhoj)) * wij
+    return fac * (vj0 - vi0), fac * (vj1 - vi1), fac * (vj2 - vi2)
+
+
+@nb.njit(cache=True, parallel=True)
+def xsph_velocity_cells(start, scell, ncell, spos, svel, smass, srho, skind, length, periodic, radius, kcode, h, dim,
+                        xsph_eps, wall_friction, svcont):
+    """:func:`xsph_velocity` (Eq. 4.57) over the cells of a
+    :class:`~mesosteel.sph.neighbours.CellList`, every array in slot order."""
+    n = spos.shape[0]
+    r2max = radius * radius
+    nchunk = _nchunks(n)
+    for k in nb.prange(nchunk):
+        runs = np.empty((27, 2), np.uint64)  # unsigned slots: no negative-index wraparound in the loads
+        prev = -1
+        nr = 0
+        lo, hi = _chunk(k, nchunk, n)
+        for s in range(lo, hi):
+            us = np.uint64(s)
+            ox = svel[s, 0]
+            oy = svel[s, 1]
+            oz = svel[s, 2]
+            if skind[s] == 0:
+                if scell[s] != prev:
+                    prev = scell[s]
+                    nr = cell_runs(prev, ncell, periodic, start, runs)
+                for q in range(nr):
+                    for t in range(runs[q, 0], runs[q, 1]):
+                        if t == us:
+                            continue
+                        dx = min_image(spos[s, 0] - spos[t, 0], length[0], periodic[0])
+                        dy = min_image(spos[s, 1] - spos[t, 1], length[1], periodic[1])
+                        dz = min_image(spos[s, 2] - spos[t, 2], length[2], periodic[2])
+                        r2 = dx * dx + dy * dy + dz * dz
+                        if r2 >= r2max or (skind[t] == 2 and not wall_friction):
+                            continue
+                        wij = kernel_w(kcode, np.sqrt(r2), h, dim)
+                        tx, ty, tz = _xsph_term(skind[t], wall_friction, xsph_eps, wij, smass[s], srho[s], smass[t],
+                                                srho[t], svel[s, 0], svel[s, 1], svel[s, 2], svel[t, 0], svel[t, 1],
+                                                svel[t, 2])
+                        ox += tx
+                        oy += ty
+                        oz += tz
+            svcont[s, 0] = ox
+            svcont[s, 1] = oy
+            svcont[s, 2] = oz
+
+
+@nb.njit(cache=True, parallel=True)
+def rates(order, start, scell, ncell, pos, vel, vcont, mass, rho, p_r2, c, T, ftype, kind, length, periodic, radius,
           kcode, h, dim, alpha, beta, gravity, conductivity, lj_d, lj_r0, xsph_eps, wall_friction,
           acc, dudt, drhodt, dvx, phimax):
     """Right-hand sides of the momentum, energy and continuity equations, the XSPH velocity
-    correction and max |φ_ij| per particle (for the time step, Eq. 4.56). ``vcont`` is
-    the velocity used in the continuity equation (the XSPH velocity when XSPH is on, as
-    §4.7 asks; else ``vel``)."""
+    correction and max |φ_ij| per particle (for the time step, Eq. 4.56), in one pass over
+    the cells of a :class:`~mesosteel.sph.neighbours.CellList` (every pair closer than
+    ``radius`` [m], the kernel support). ``vcont`` is the velocity used in the continuity
+    equation (the XSPH velocity when XSPH is on, as §4.7 asks; else ``vel``).
+
+    Inputs in slot order (``pos`` = ``CellList.spos``, the others from :func:`gather`;
+    ``p_r2`` = P/ρ²); outputs ``acc, dudt, drhodt, dvx, phimax`` in particle order."""
     n = pos.shape[0]
     eta2 = 0.01 * h * h
-    for i in nb.prange(n):
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        du = 0.0
-        dr = 0.0
-        xx = 0.0
-        xy = 0.0
-        xz = 0.0
-        pm = 0.0
-        if kind[i] != 2:
-            fi = ftype[i]
-            pi_r2 = p[i] / (rho[i] * rho[i])
-            ki = conductivity[fi]
-            for k in range(offsets[i], offsets[i + 1]):
-                j = idx[k]
-                dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-                dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-                dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-                r2 = dx * dx + dy * dy + dz * dz
-                r = np.sqrt(r2)
-                if r == 0.0:
-                    continue
-                if kind[j] == 2:
-                    if kind[i] == 0 and r < lj_r0:
-                        q2 = (lj_r0 * lj_r0) / r2
-                        q6 = q2 * q2 * q2
-                        f = lj_d * (q6 * q6 - q6) / r2
-                        ax += f * dx
-                        ay += f * dy
-                        az += f * dz
-                    if wall_friction and xsph_eps > 0.0:
-                        wij = kernel_w(kcode, r, h, dim)
-                        fac = xsph_eps * mass[i] / rho[i] * wij
-                        xx -= fac * vel[i, 0]
-                        xy -= fac * vel[i, 1]
-                        xz -= fac * vel[i, 2]
-                    continue
-                f = kernel_dwdr(kcode, r, h, dim) / r
-                gx = f * dx
-                gy = f * dy
-                gz = f * dz
-                vx = vel[i, 0] - vel[j, 0]
-                vy = vel[i, 1] - vel[j, 1]
-                vz = vel[i, 2] - vel[j, 2]
-                vdotr = vx * dx + vy * dy + vz * dz
-                rhobar = 0.5 * (rho[i] + rho[j])
-                visc = 0.0
-                if vdotr < 0.0:
-                    phi = h * vdotr / (r2 + eta2)
-                    cbar = 0.5 * (c[i] + c[j])
-                    visc = (-alpha * cbar * phi + beta * phi * phi) / rhobar
-                    if -phi > pm:
-                        pm = -phi
-                mj = mass[j]
-                term = pi_r2 + p[j] / (rho[j] * rho[j]) + visc
-                ax -= mj * term * gx
-                ay -= mj * term * gy
-                az -= mj * term * gz
-                vdotg = vx * gx + vy * gy + vz * gz
-                du += mj * (pi_r2 + 0.5 * visc) * vdotg
-                dr += mj / rhobar * ((vcont[i, 0] - vcont[j, 0]) * gx + (vcont[i, 1] - vcont[j, 1]) * gy
-                                     + (vcont[i, 2] - vcont[j, 2]) * gz)
-                kj = conductivity[ftype[j]]
-                if ki > 0.0 and kj > 0.0:
-                    kij = 4.0 * ki * kj / (ki + kj)
-                    du += mj * kij * (T[i] - T[j]) * (dx * gx + dy * gy + dz * gz) / (rho[i] * rho[j] * (r2 + eta2))
-                if xsph_eps > 0.0:
-                    wij = kernel_w(kcode, r, h, dim)
-                    fac = xsph_eps * mj / rhobar * wij
-                    xx -= fac * vx
-                    xy -= fac * vy
-                    xz -= fac * vz
-            if kind[i] == 0:
-                ax += gravity[0]
-                ay += gravity[1]
-                az += gravity[2]
-            else:
-                ax = 0.0
-                ay = 0.0
-                az = 0.0
-                xx = 0.0
-                xy = 0.0
-                xz = 0.0
-            dr *= rho[i]
-        acc[i, 0] = ax
-        acc[i, 1] = ay
-        acc[i, 2] = az
-        dudt[i] = du
-        drhodt[i] = dr
-        dvx[i, 0] = xx
-        dvx[i, 1] = xy
-        dvx[i, 2] = xz
-        phimax[i] = pm
+    r2max = radius * radius
+    # scalars, not array reads, inside the pair loop
+    lx, ly, lz = length[0], length[1], length[2]
+    px, py, pz = periodic[0], periodic[1], periodic[2]
+    nchunk = _nchunks(n)
+    for k in nb.prange(nchunk):
+        runs = np.empty((27, 2), np.uint64)  # unsigned slots: no negative-index wraparound in the loads
+        prev = -1
+        nr = 0
+        lo, hi = _chunk(k, nchunk, n)
+        for s in range(lo, hi):
+            us = np.uint64(s)
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            du = 0.0
+            dr = 0.0
+            xx = 0.0
+            xy = 0.0
+            xz = 0.0
+            pm = 0.0
+            ks = kind[s]
+            if ks != 2:
+                if scell[s] != prev:
+                    prev = scell[s]
+                    nr = cell_runs(prev, ncell, periodic, start, runs)
+                xi = pos[s, 0]
+                yi = pos[s, 1]
+                zi = pos[s, 2]
+                pi_r2 = p_r2[s]
+                rhoi = rho[s]
+                ci = c[s]
+                Ti = T[s]
+                ki = conductivity[ftype[s]]
+                for q in range(nr):
+                    for t in range(runs[q, 0], runs[q, 1]):
+                        if t == us:
+                            continue
+                        dx = min_image(xi - pos[t, 0], lx, px)
+                        dy = min_image(yi - pos[t, 1], ly, py)
+                        dz = min_image(zi - pos[t, 2], lz, pz)
+                        r2 = dx * dx + dy * dy + dz * dz
+                        if r2 >= r2max:
+                            continue
+                        r = np.sqrt(r2)
+                        if r == 0.0:
+                            continue
+                        if kind[t] == 2:
+                            if ks == 0 and r < lj_r0:
+                                q2 = (lj_r0 * lj_r0) / r2
+                                q6 = q2 * q2 * q2
+                                f = lj_d * (q6 * q6 - q6) / r2
+                                ax += f * dx
+                                ay += f * dy
+                                az += f * dz
+                            if wall_friction and xsph_eps > 0.0:
+                                wij = kernel_w(kcode, r, h, dim)
+                                tx, ty, tz = _xsph_term(2, True, xsph_eps, wij, mass[s], rhoi, 0.0, 0.0,
+                                                        vel[s, 0], vel[s, 1], vel[s, 2], 0.0, 0.0, 0.0)
+                                xx += tx
+                                xy += ty
+                                xz += tz
+                            continue
+                        f = kernel_dwdr(kcode, r, h, dim) / r
+                        gx = f * dx
+                        gy = f * dy
+                        gz = f * dz
+                        vx = vel[s, 0] - vel[t, 0]
+                        vy = vel[s, 1] - vel[t, 1]
+                        vz = vel[s, 2] - vel[t, 2]
+                        vdotr = vx * dx + vy * dy + vz * dz
+                        irb = 2.0 / (rhoi + rho[t])  # 1/ρ̄_ij
+                        visc = 0.0
+                        if vdotr < 0.0:
+                            phi = h * vdotr / (r2 + eta2)
+                            cbar = 0.5 * (ci + c[t])
+                            visc = (-alpha * cbar * phi + beta * phi * phi) * irb
+                            if -phi > pm:
+                                pm = -phi
+                        mj = mass[t]
+                        term = pi_r2 + p_r2[t] + visc
+                        ax -= mj * term * gx
+                        ay -= mj * term * gy
+                        az -= mj * term * gz
+                        vdotg = vx * gx + vy * gy + vz * gz
+                        du += mj * (pi_r2 + 0.5 * visc) * vdotg
+                        dr += mj * irb * ((vcont[s, 0] - vcont[t, 0]) * gx + (vcont[s, 1] - vcont[t, 1]) * gy
+                                             + (vcont[s, 2] - vcont[t, 2]) * gz)
+                        if ki > 0.0:
+                            kj = conductivity[ftype[t]]
+                            if kj > 0.0:
+                                kij = 4.0 * ki * kj / (ki + kj)
+                                du += mj * kij * (Ti - T[t]) * (dx * gx + dy * gy + dz * gz) / (rhoi * rho[t] * (r2 + eta2))
+                        if xsph_eps > 0.0:
+                            wij = kernel_w(kcode, r, h, dim)
+                            fac = xsph_eps * mj * irb * wij
+                            xx -= fac * vx
+                            xy -= fac * vy
+                            xz -= fac * vz
+                if ks == 0:
+                    ax += gravity[0]
+                    ay += gravity[1]
+                    az += gravity[2]
+                else:
+                    ax = 0.0
+                    ay = 0.0
+                    az = 0.0
+                    xx = 0.0
+                    xy = 0.0
+                    xz = 0.0
+                dr *= rhoi
+            i = order[s]
+            acc[i, 0] = ax
+            acc[i, 1] = ay
+            acc[i, 2] = az
+            dudt[i] = du
+            drhodt[i] = dr
+            dvx[i, 0] = xx
+            dvx[i, 1] = xy
+            dvx[i, 2] = xz
+            phimax[i] = pm
 
 
 @nb.njit(cache=True, parallel=True)
@@ -173,16 +330,11 @@ def xsph_velocity(pos, vel, mass, rho, kind, offsets, idx, length, periodic, kco
                 dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
                 dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
                 wij = kernel_w(kcode, np.sqrt(dx * dx + dy * dy + dz * dz), h, dim)
-                if kind[j] == 2:
-                    fac = xsph_eps * mass[i] / rho[i] * wij
-                    ox -= fac * vel[i, 0]
-                    oy -= fac * vel[i, 1]
-                    oz -= fac * vel[i, 2]
-                else:
-                    fac = xsph_eps * mass[j] / (0.5 * (rho[i] + rho[j])) * wij
-                    ox += fac * (vel[j, 0] - vel[i, 0])
-                    oy += fac * (vel[j, 1] - vel[i, 1])
-                    oz += fac * (vel[j, 2] - vel[i, 2])
+                tx, ty, tz = _xsph_term(kind[j], wall_friction, xsph_eps, wij, mass[i], rho[i], mass[j], rho[j],
+                                        vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1], vel[j, 2])
+                ox += tx
+                oy += ty
+                oz += tz
         out[i, 0] = ox
         out[i, 1] = oy
         out[i, 2] = oz

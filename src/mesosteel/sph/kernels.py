@@ -25,7 +25,9 @@ Eq. 4.29 prints the Lucy gradient with 1/h³; differentiating Eq. 4.26 gives
 (the finite-difference test checks it). Eq. 4.30's last case reads r ≥ 2h (NOTES).
 
 The hot loops call :func:`kernel_w` / :func:`kernel_dwdr`, which branch on the integer
-``Kernel.code`` so that one compiled pair loop serves every kernel.
+``Kernel.code`` so that one compiled pair loop serves every kernel. The kernels multiply by
+1/h rather than divide by h, so that inside a pair loop the only per-pair work is
+multiplications (the reciprocal of the loop-invariant h is hoisted).
 """
 from __future__ import annotations
 
@@ -41,7 +43,7 @@ PI = np.pi
 # Lucy, Eq. 4.26 (support h)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _lucy_alpha(h, dim):
     if dim == 1:
         return 5.0 / (4.0 * h)
@@ -50,31 +52,31 @@ def _lucy_alpha(h, dim):
     return 105.0 / (16.0 * PI * h * h * h)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def lucy_w(r, h, dim):
     """Lucy kernel W_L(r, h), Eq. 4.26 [1/m^dim]."""
-    q = r / h
+    q = r * (1.0 / h)
     if q >= 1.0:
         return 0.0
     a = 1.0 - q
     return _lucy_alpha(h, dim) * (1.0 + 3.0 * q) * a * a * a
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def lucy_dwdr(r, h, dim):
     """dW_L/dr = −12 α r (1 − r/h)² / h² (Eq. 4.29, see module notes) [1/m^(dim+1)]."""
-    q = r / h
+    q = r * (1.0 / h)
     if q >= 1.0:
         return 0.0
     a = 1.0 - q
-    return -12.0 * _lucy_alpha(h, dim) * q * a * a / h
+    return (-12.0 * _lucy_alpha(h, dim) / h) * q * a * a
 
 
 # --------------------------------------------------------------------------------------
 # cubic spline, Eq. 4.27 (support 2h)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _cubic_alpha(h, dim):
     if dim == 1:
         return 1.0 / (6.0 * h)
@@ -83,10 +85,10 @@ def _cubic_alpha(h, dim):
     return 1.0 / (4.0 * PI * h * h * h)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def cubic_w(r, h, dim):
     """Cubic spline W_cs(r, h), Eq. 4.27 [1/m^dim]."""
-    q = r / h
+    q = r * (1.0 / h)
     if q >= 2.0:
         return 0.0
     b = 2.0 - q
@@ -96,10 +98,10 @@ def cubic_w(r, h, dim):
     return _cubic_alpha(h, dim) * b * b * b
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def cubic_dwdr(r, h, dim):
     """dW_cs/dr, Eq. 4.30 (last case r ≥ 2h) [1/m^(dim+1)]."""
-    q = r / h
+    q = r * (1.0 / h)
     if q >= 2.0:
         return 0.0
     b = 2.0 - q
@@ -113,7 +115,7 @@ def cubic_dwdr(r, h, dim):
 # hyperbolic spline, Eq. 4.28 (support 2h)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _hyper_alpha(h, dim):
     if dim == 1:
         return 1.0 / (7.0 * h)
@@ -122,10 +124,10 @@ def _hyper_alpha(h, dim):
     return 15.0 / (62.0 * PI * h * h * h)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def hyperbolic_w(r, h, dim):
     """Hyperbolic-shaped spline W_hs(r, h), Eq. 4.28 [1/m^dim]."""
-    q = r / h
+    q = r * (1.0 / h)
     if q >= 2.0:
         return 0.0
     if q < 1.0:
@@ -134,10 +136,10 @@ def hyperbolic_w(r, h, dim):
     return _hyper_alpha(h, dim) * b * b * b
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def hyperbolic_dwdr(r, h, dim):
     """dW_hs/dr, Eq. 4.31 [1/m^(dim+1)]."""
-    q = r / h
+    q = r * (1.0 / h)
     if q >= 2.0:
         return 0.0
     if q < 1.0:
@@ -150,7 +152,7 @@ def hyperbolic_dwdr(r, h, dim):
 # Wendland C2 (support 2h)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _wendland_alpha(h, dim):
     if dim == 1:
         return 5.0 / (8.0 * h)
@@ -159,10 +161,10 @@ def _wendland_alpha(h, dim):
     return 21.0 / (16.0 * PI * h * h * h)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def wendland_w(r, h, dim):
     """Wendland C2 kernel [1/m^dim] (1D form (1−s)³(3s+1), 2D/3D (1−s)⁴(4s+1), s = r/2h)."""
-    s = 0.5 * r / h
+    s = r * (0.5 / h)
     if s >= 1.0:
         return 0.0
     a = 1.0 - s
@@ -171,16 +173,16 @@ def wendland_w(r, h, dim):
     return _wendland_alpha(h, dim) * a * a * a * a * (4.0 * s + 1.0)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def wendland_dwdr(r, h, dim):
     """dW/dr of the Wendland C2 kernel [1/m^(dim+1)]."""
-    s = 0.5 * r / h
+    s = r * (0.5 / h)
     if s >= 1.0:
         return 0.0
     a = 1.0 - s
     if dim == 1:
-        return _wendland_alpha(h, dim) * (-6.0 * s * a * a) / h
-    return _wendland_alpha(h, dim) * (-10.0 * s * a * a * a) / h
+        return (_wendland_alpha(h, dim) / h) * (-6.0 * s * a * a)
+    return (_wendland_alpha(h, dim) / h) * (-10.0 * s * a * a * a)
 
 
 # --------------------------------------------------------------------------------------
@@ -189,7 +191,7 @@ def wendland_dwdr(r, h, dim):
 LUCY, CUBIC, HYPERBOLIC, WENDLAND = 0, 1, 2, 3
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def kernel_w(code, r, h, dim):
     """W(r, h) of the kernel with integer ``code`` (see :data:`KERNELS`)."""
     if code == 0:
@@ -201,7 +203,7 @@ def kernel_w(code, r, h, dim):
     return wendland_w(r, h, dim)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def kernel_dwdr(code, r, h, dim):
     """dW/dr of the kernel with integer ``code``."""
     if code == 0:

@@ -43,7 +43,7 @@ from ..errors import CaseError
 from ..model import Model, ParticleFrame, check_memory, choose_dt
 from . import boundaries, eos, equations
 from .kernels import KERNELS
-from .neighbours import neighbour_list
+from .neighbours import cell_list, neighbour_list
 from .particles import FIXED, FLUID, VIRTUAL, Particles, lattice
 
 Boundary = Literal["none", "periodic", "reflective"]
@@ -250,6 +250,48 @@ def _alias(field: str, doc: str):
     """Short model attribute for a particle array (``model.pos`` is ``model.particles.position``)."""
     return property(lambda self: getattr(self.particles, field),
                     lambda self, v: setattr(self.particles, field, v), doc=doc)
+
+
+# ======================================================================================
+# Verlet step kernels (kick-drift-kick, see the module docstring)
+
+
+@nb.njit(cache=True, parallel=True)
+def _verlet_kick_drift(kind, pos, vel, acc, u, dudt, rho, drhodt, dvx, hdt, dt, cont, vh, uh, rh, new):
+    """Half kick and drift: v_½ = v + Δt/2 a, U_½ = U + Δt/2 dU/dt, ρ_½ = ρ + Δt/2 dρ/dt
+    (continuity; else ρ), x_{n+1} = x + Δt (v_½ + δv_XSPH) for fluid particles (the others
+    stay)."""
+    for i in nb.prange(kind.shape[0]):
+        moving = kind[i] == 0
+        for a in range(3):
+            v = vel[i, a] + hdt * acc[i, a]
+            vh[i, a] = v
+            new[i, a] = pos[i, a] + dt * (v + dvx[i, a]) if moving else pos[i, a] + 0.0
+        uh[i] = u[i] + hdt * dudt[i]
+        rh[i] = rho[i] + hdt * drhodt[i] if cont else rho[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def _verlet_predict(vh, acc, uh, dudt, rh, drhodt, hdt, cont, vp, up, rp):
+    """Predicted v, U (and ρ with continuity) at t_{n+1} for the rates: v_½ + Δt/2 a(t_n)."""
+    for i in nb.prange(uh.shape[0]):
+        for a in range(3):
+            vp[i, a] = vh[i, a] + hdt * acc[i, a]
+        up[i] = uh[i] + hdt * dudt[i]
+        rp[i] = rh[i] + hdt * drhodt[i] if cont else rh[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def _verlet_kick(kind, vh, acc, uh, dudt, rh, drhodt, hdt, cont, vel, u, rho):
+    """Second half kick with the rates at t_{n+1}: v (fluid particles; the others 0), U,
+    and ρ with continuity (with summation ``rho`` already holds the new density)."""
+    for i in nb.prange(uh.shape[0]):
+        moving = kind[i] == 0
+        for a in range(3):
+            vel[i, a] = vh[i, a] + hdt * acc[i, a] if moving else 0.0
+        u[i] = uh[i] + hdt * dudt[i]
+        if cont:
+            rho[i] = rh[i] + hdt * drhodt[i]
 
 
 # ======================================================================================
@@ -479,6 +521,7 @@ class SPH(Model):
         self.n_reflections = 0
         self.stopped = False
         self._nb_capacity = 0
+        self._nl = None
 
         self._evaluate(self.pos, self.vel, self.u, self.rho, summation=(s.density == "summation"))
         self.mass0 = float(self.mass[self.kind != VIRTUAL].sum())
@@ -513,32 +556,77 @@ class SPH(Model):
         self._nb_capacity = int(1.25 * np.diff(nl.offsets).max(initial=0)) + 8
         return nl
 
+    def _neighbour_list(self):
+        """The neighbour list at the last evaluated positions, built on first use (the
+        density and rate passes scan the cells directly; the viscous, multiphase, entropy
+        and bubble passes read the list)."""
+        if self._nl is None:
+            self._nl = self._neighbours(self._cells_pos)
+        return self._nl
+
+    @property
+    def n_pairs(self) -> int:
+        """Number of neighbour pairs (i, j), both orders, at the last evaluated positions."""
+        return self._neighbour_list().n_pairs
+
+    def _slots(self, n: int):
+        """Work arrays in slot (cell) order, reused every evaluation."""
+        w = getattr(self, "_slot_arrays", None)
+        if w is None or w["rho"].shape[0] != n:
+            w = {k: np.empty((n, 3)) for k in ("vel", "vcont")}
+            w.update({k: np.empty(n) for k in ("rho", "p_r2", "c", "T", "mass")})
+            w["ftype"] = np.empty(n, np.int64)
+            w["kind"] = np.empty(n, np.int8)
+            self._slot_arrays = w
+        return w
+
+    def _verlet_work(self, n: int):
+        """Work arrays of the Verlet step (half-step and predicted states), reused."""
+        w = getattr(self, "_verlet_arrays", None)
+        if w is None or w["uh"].shape[0] != n:
+            w = {k: np.empty((n, 3)) for k in ("vh", "vp")}
+            w.update({k: np.empty(n) for k in ("uh", "rh", "up", "rp")})
+            self._verlet_arrays = w
+        return w
+
     def _evaluate(self, pos, vel, u, rho, summation):
-        """Neighbours, density (summation), EOS and rates at the given state; fills
-        ``self.rho`` (summation), ``p, c, T, s, acc, dudt, drhodt, dvx, phimax``."""
+        """Cells, density (summation), EOS and rates at the given state; fills
+        ``self.rho`` (summation), ``p, c, T, s, acc, dudt, drhodt, dvx, phimax``.
+
+        The particles are sorted by cell (:func:`~.neighbours.cell_list`) and copied into
+        slot order, so that the pair loops read neighbours from contiguous memory; the
+        rates come back in particle order. Sums run in the neighbour list's order."""
         s = self.case.sph
-        nl = self._neighbours(pos)
-        self._nl = nl
+        cl = cell_list(pos, self.support, self.lo, self.hi, self.periodic)
+        self._cells_pos, self._nl = pos, None
+        kc, h, d = self.kernel.code, self.h, self.dim
         if self.multiphase:
+            nl = self._neighbour_list()
             equations.number_density(pos, self.mass, self.kind, nl.offsets, nl.indices, self.length,
-                                     self.periodic, self.kernel.code, self.h, self.dim, rho)
+                                     self.periodic, kc, h, d, rho)
         elif summation:
-            equations.summation_density(pos, self.mass, self.kind, nl.offsets, nl.indices, self.length,
-                                        self.periodic, self.kernel.code, self.h, self.dim, rho)
+            equations.summation_density_cells(cl.order, cl.start, cl.scell, cl.ncell, cl.spos, self.mass, self.kind,
+                                              cl.length, cl.periodic, cl.radius, kc, h, d, rho)
         f = self.fluids
         eos.eos_kernel(rho, u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
                        self.p, self.c, self.T, self.s)
-        vcont = vel
+        w = self._slots(pos.shape[0])
+        equations.gather(cl.order, vel, rho, self.pzero if self.multiphase else self.p, self.c, self.T, self.mass,
+                         self.ftype_eos, self.kind, w["vel"], w["rho"], w["p_r2"], w["c"], w["T"], w["mass"],
+                         w["ftype"], w["kind"])
+        vcont = w["vel"]
         if not summation and s.xsph_epsilon > 0.0:
-            vcont = np.empty_like(vel)
-            equations.xsph_velocity(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices, self.length,
-                                    self.periodic, self.kernel.code, self.h, self.dim, s.xsph_epsilon,
-                                    self.case.virtual.friction, vcont)
-        equations.rates(pos, vel, vcont, self.mass, rho, self.pzero if self.multiphase else self.p, self.c, self.T, self.ftype_eos, self.kind,
-                        nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code, self.h, self.dim,
+            vcont = w["vcont"]
+            equations.xsph_velocity_cells(cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], w["mass"], w["rho"],
+                                          w["kind"], cl.length, cl.periodic, cl.radius, kc, h, d, s.xsph_epsilon,
+                                          self.case.virtual.friction, vcont)
+        equations.rates(cl.order, cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], vcont, w["mass"], w["rho"],
+                        w["p_r2"], w["c"], w["T"], w["ftype"], w["kind"], cl.length, cl.periodic, cl.radius, kc, h, d,
                         s.av_alpha, s.av_beta, self.gravity, f.conductivity, self.lj_d, self.lj_r0,
                         s.xsph_epsilon, self.case.virtual.friction,
                         self.acc, self.dudt, self.drhodt, self.dvx, self.phimax)
+        if self.multiphase or self.viscous or self.entropy_on:
+            nl = self._neighbour_list()
         if self.multiphase:
             equations.velocity_gradient_volume(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices,
                                                self.length, self.periodic, self.kernel.code, self.h, self.dim,
@@ -568,7 +656,6 @@ class SPH(Model):
                                    f.conductivity, self.dsdt)
         if not s.energy:
             self.dudt[:] = 0.0
-        self.n_pairs = nl.n_pairs
 
     def _dt_limit(self) -> float:
         s = self.case.sph
@@ -608,22 +695,24 @@ class SPH(Model):
         summ = s.density in ("summation", "number_density")
         moving = (self.kind == FLUID)[:, None]
         if s.integrator == "verlet":
-            vh = self.vel + 0.5 * dt * self.acc
-            uh = self.u + 0.5 * dt * self.dudt
-            rh = self.rho if summ else self.rho + 0.5 * dt * self.drhodt
-            old = self.pos.copy()
-            new = self.pos + dt * np.where(moving, vh + self.dvx, 0.0)
-            self._boundaries(new, old, vh)
+            n = self.pos.shape[0]
+            w = self._verlet_work(n)
+            vh, uh, rh, vp, up = w["vh"], w["uh"], w["rh"], w["vp"], w["up"]
+            hdt = 0.5 * dt
+            new = np.empty_like(self.pos)
+            _verlet_kick_drift(self.kind, self.pos, self.vel, self.acc, self.u, self.dudt, self.rho, self.drhodt,
+                               self.dvx, hdt, dt, not summ, vh, uh, rh, new)
+            self._boundaries(new, self.pos, vh)
             self._cap(vh)
             ds0 = self.dsdt.copy() if self.entropy_on else None
-            vp = vh + 0.5 * dt * self.acc
-            up = uh + 0.5 * dt * self.dudt
-            rp = self.rho.copy() if summ else rh + 0.5 * dt * self.drhodt
+            rp = np.empty(n) if summ else w["rp"]
+            _verlet_predict(vh, self.acc, uh, self.dudt, rh, self.drhodt, hdt, not summ, vp, up, rp)
             self._evaluate(new, vp, up, rp, summ)
             self.pos = new
-            self.vel = np.where(moving, vh + 0.5 * dt * self.acc, 0.0)
-            self.u = uh + 0.5 * dt * self.dudt
-            self.rho = rp if summ else rh + 0.5 * dt * self.drhodt
+            vel, u = np.empty_like(vh), np.empty_like(uh)
+            rho = rp if summ else np.empty_like(rh)
+            _verlet_kick(self.kind, vh, self.acc, uh, self.dudt, rh, self.drhodt, hdt, not summ, vel, u, rho)
+            self.vel, self.u, self.rho = vel, u, rho
             if self.entropy_on:
                 self.ds += 0.5 * dt * (ds0 + self.dsdt)
         else:
@@ -760,7 +849,7 @@ class SPH(Model):
         xc = float((vol[b] * self.pos[b, 0]).sum() / area)
         yc = float((vol[b] * self.pos[b, up]).sum() / area)
         vy = float((vol[b] * self.vel[b, up]).sum() / area)
-        nl = self._nl
+        nl = self._neighbour_list()
         gradc = np.zeros((self.pos.shape[0], 3))
         equations.colour_gradient(self.pos, self.mass, self.rho, self.ftype_eos, self.kind, self.bubble_type,
                                   nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code, self.h,

@@ -6,6 +6,11 @@ its own. The result is a compressed neighbour list: the neighbours of particle `
 ``indices[offsets[i]:offsets[i+1]]`` (the particle itself excluded), every pair with
 ``|r_i − r_j| < radius`` under the minimum-image convention on periodic axes.
 
+The same cells serve the pair loops of :mod:`.equations` directly: :func:`cell_list`
+keeps the sorted order (slots), the cell of each slot and the positions in slot order, and
+:func:`cell_runs` gives the contiguous slot ranges around a cell, visited in the order
+:func:`neighbour_list` visits them (so sums over neighbours add up in the same order).
+
 Positions are (N, 3) float64 arrays; unused dimensions are zero and get one cell.
 """
 from __future__ import annotations
@@ -121,6 +126,91 @@ def _compact(buf, cap, counts, offsets, indices):
             indices[o + k] = buf[i * cap + k]
 
 
+@nb.njit(cache=True, inline="always")
+def cell_runs(cell, ncell, periodic, start, runs):
+    """The slots of the 3^d cells around ``cell`` (a linear cell index), in the scan order
+    of :func:`neighbour_list` (cells x-major, then by slot), as half-open slot ranges
+    ``runs[k, 0]:runs[k, 1]``; ranges that touch are merged (in 2D the three cells of a
+    column are one range). Returns the number of ranges (at most 27)."""
+    n2 = ncell[2]
+    n1 = ncell[1]
+    cz = cell % n2
+    cy = (cell // n2) % n1
+    cx = cell // (n2 * n1)
+    nx = ncell[0] if ncell[0] < 3 else 3
+    ny = n1 if n1 < 3 else 3
+    nz = n2 if n2 < 3 else 3
+    nr = 0
+    for a in range(nx):
+        kx = _axis_cell(cx, a, ncell[0], periodic[0])
+        if kx < 0:
+            continue
+        for b in range(ny):
+            ky = _axis_cell(cy, b, n1, periodic[1])
+            if ky < 0:
+                continue
+            base = (kx * n1 + ky) * n2
+            for c in range(nz):
+                kz = _axis_cell(cz, c, n2, periodic[2])
+                if kz < 0:
+                    continue
+                s0 = start[base + kz]
+                s1 = start[base + kz + 1]
+                if s1 == s0:
+                    continue
+                if nr > 0 and runs[nr - 1, 1] == s0:
+                    runs[nr - 1, 1] = s1
+                else:
+                    runs[nr, 0] = s0
+                    runs[nr, 1] = s1
+                    nr += 1
+    return nr
+
+
+@nb.njit(cache=True, parallel=True)
+def _sort_positions(order, cid, pos, scell, spos):
+    for s in nb.prange(order.shape[0]):
+        i = order[s]
+        scell[s] = cid[i]
+        spos[s, 0] = pos[i, 0]
+        spos[s, 1] = pos[i, 1]
+        spos[s, 2] = pos[i, 2]
+
+
+@dataclass
+class CellList:
+    """Particles sorted by cell (a stable counting sort, rebuilt every step).
+
+    Slot ``s`` holds particle ``order[s]``; cell ``k`` holds slots ``start[k]:start[k+1]``
+    in ascending particle index; ``scell[s]`` is the cell of slot ``s`` and ``spos`` the
+    positions in slot order [m]. :func:`cell_runs` gives the slots around a cell, so pair
+    loops run over contiguous memory without a stored neighbour list. ``ncell``,
+    ``length`` and ``periodic`` as in :func:`cell_geometry`; ``radius`` the search radius [m]."""
+
+    order: np.ndarray
+    start: np.ndarray
+    scell: np.ndarray
+    spos: np.ndarray
+    ncell: np.ndarray
+    length: np.ndarray
+    periodic: np.ndarray
+    radius: float
+
+
+def cell_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np.ndarray,
+              periodic: np.ndarray) -> CellList:
+    """Bin the (N, 3) positions [m] into cells at least ``radius`` [m] wide and sort them
+    by cell (arguments as :func:`neighbour_list`), in O(N)."""
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    periodic = np.asarray(periodic, dtype=np.bool_)
+    lo, length, ncell, cell = cell_geometry(pos, radius, box_lo, box_hi, periodic)
+    cid, start, order = _bin(pos, lo, cell, ncell)
+    scell = np.empty_like(cid)
+    spos = np.empty_like(pos)
+    _sort_positions(order, cid, pos, scell, spos)
+    return CellList(order, start, scell, spos, ncell, length, periodic, float(radius))
+
+
 @dataclass
 class NeighbourList:
     """Compressed neighbour list: neighbours of ``i`` are ``indices[offsets[i]:offsets[i+1]]``."""
@@ -137,23 +227,12 @@ class NeighbourList:
         return int(self.indices.size)
 
 
-def neighbour_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np.ndarray,
-                   periodic: np.ndarray, capacity: int = 0) -> NeighbourList:
-    """All pairs closer than ``radius`` [m].
-
-    Parameters
-    ----------
-    pos : (N, 3) float64 positions [m]; on periodic axes inside ``[box_lo, box_hi)``.
-    radius : search radius [m] (the kernel support).
-    box_lo, box_hi : (3,) box corners [m]; used on periodic axes (elsewhere the cells
-        cover the particles' bounding box).
-    periodic : (3,) bool, periodic axes. A periodic axis must be at least 2 radii long.
-    capacity : expected maximum number of neighbours of a particle. With 0 the cells are
-        scanned twice (count, then fill); otherwise once into a buffer of N x capacity
-        (rescanned with a larger one if a particle has more neighbours), then compacted.
-    """
-    pos = np.ascontiguousarray(pos, dtype=np.float64)
-    periodic = np.asarray(periodic, dtype=np.bool_)
+def cell_geometry(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np.ndarray,
+                  periodic: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Cell grid for a search radius [m]: origin ``lo`` [m], periodic lengths ``length``
+    [m] (0 on closed axes), cells per axis ``ncell`` and cell size ``cell`` [m]. Cells are
+    at least one radius wide; on closed axes they cover the particles' bounding box; the
+    table is coarsened to keep it O(N) for sparse clouds."""
     n = pos.shape[0]
     lo = np.empty(3)
     length = np.zeros(3)
@@ -177,6 +256,28 @@ def neighbour_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: n
             if ncell[a] > 1:
                 ncell[a] = max(1, ncell[a] // 2)
                 cell[a] = (length[a] / ncell[a]) if periodic[a] else cell[a] * 2.0
+    return lo, length, ncell, cell
+
+
+def neighbour_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np.ndarray,
+                   periodic: np.ndarray, capacity: int = 0) -> NeighbourList:
+    """All pairs closer than ``radius`` [m].
+
+    Parameters
+    ----------
+    pos : (N, 3) float64 positions [m]; on periodic axes inside ``[box_lo, box_hi)``.
+    radius : search radius [m] (the kernel support).
+    box_lo, box_hi : (3,) box corners [m]; used on periodic axes (elsewhere the cells
+        cover the particles' bounding box).
+    periodic : (3,) bool, periodic axes. A periodic axis must be at least 2 radii long.
+    capacity : expected maximum number of neighbours of a particle. With 0 the cells are
+        scanned twice (count, then fill); otherwise once into a buffer of N x capacity
+        (rescanned with a larger one if a particle has more neighbours), then compacted.
+    """
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    periodic = np.asarray(periodic, dtype=np.bool_)
+    n = pos.shape[0]
+    lo, length, ncell, cell = cell_geometry(pos, radius, box_lo, box_hi, periodic)
     cid, start, order = _bin(pos, lo, cell, ncell)
     dummy = np.zeros(1, np.int64)
     offsets = np.zeros(n + 1, np.int64)
