@@ -193,6 +193,7 @@ def rates(order, start, scell, ncell, pos, vel, vcont, mass, rho, p_r2, c, T, ft
     # scalars, not array reads, inside the pair loop
     lx, ly, lz = length[0], length[1], length[2]
     px, py, pz = periodic[0], periodic[1], periodic[2]
+    wrap = px or py or pz
     nchunk = _nchunks(n)
     for k in nb.prange(nchunk):
         runs = np.empty((27, 2), np.uint64)  # unsigned slots: no negative-index wraparound in the loads
@@ -227,9 +228,13 @@ def rates(order, start, scell, ncell, pos, vel, vcont, mass, rho, p_r2, c, T, ft
                     for t in range(runs[q, 0], runs[q, 1]):
                         if t == us:
                             continue
-                        dx = min_image(xi - pos[t, 0], lx, px)
-                        dy = min_image(yi - pos[t, 1], ly, py)
-                        dz = min_image(zi - pos[t, 2], lz, pz)
+                        dx = xi - pos[t, 0]
+                        dy = yi - pos[t, 1]
+                        dz = zi - pos[t, 2]
+                        if wrap:  # one predictable test per pair in a closed box
+                            dx = min_image(dx, lx, px)
+                            dy = min_image(dy, ly, py)
+                            dz = min_image(dz, lz, pz)
                         r2 = dx * dx + dy * dy + dz * dz
                         if r2 >= r2max:
                             continue
