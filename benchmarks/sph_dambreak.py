@@ -20,8 +20,10 @@ and resolution in mesosteel (Wendland C2, h = 1.3 Δx, continuity density, three
 fixed wall particles), with the verlet (one evaluation per step) and predictor_corrector
 (two) integrators. Both are timed by wall clock over ``--steps`` steps after a warm-up;
 PySPH's start-up (code generation, compilation, particle set-up) is removed by timing a
-run of 5 steps and one of 5 + ``--steps`` steps and subtracting. Reported: fluid
-particle-steps/s and the ratio. PySPH is not a dependency of mesosteel; install it apart,
+run of 5 steps and one of 5 + ``--steps`` steps and subtracting. The two codes are
+interleaved: each of ``--repeats`` rounds times mesosteel and then PySPH and prints the
+ratio of that round with the load average, so that a ratio never compares runs made under
+different loads of a shared machine. Reported: fluid particle-steps/s and the ratios. PySPH is not a dependency of mesosteel; install it apart,
 e.g. ``python3 -m venv /tmp/pysph-venv && /tmp/pysph-venv/bin/pip install pysph`` (needs a
 C compiler; builds Cython extensions). OMP_WAIT_POLICY=PASSIVE and OMP_NUM_THREADS = the
 Numba thread count are set for both.
@@ -70,7 +72,7 @@ def square(args):
     print(f"sph_dambreak: {n} particles ({int((model.kind == 0).sum())} fluid), {args.steps} steps x {args.repeats}")
     print(f"machine: {machine(model._threads())}, neighbour pairs {model.n_pairs}")
     print(f"particle-steps/s: best {best:.3e}, all " + ", ".join(f"{r:.3e}" for r in rates))
-    print(f"ms per step: {n / best * 1e3:.2f}")
+    print(f"ms per step: {n / best * 1e3:.2f}; load average {os.getloadavg()[0]:.1f}")
 
 
 def pysph_geometry_case(dx: float, integrator: str, threads: int) -> dict:
@@ -96,8 +98,9 @@ def pysph_geometry_case(dx: float, integrator: str, threads: int) -> dict:
     }
 
 
-def run_pysph(python: str, dx: float, steps: int, threads: int) -> float:
-    """Wall time of ``steps`` PySPH steps [s] (start-up removed by difference)."""
+def run_pysph(python: str, dx: float, steps: int, threads: int, warm: bool = False) -> float:
+    """Wall time of ``steps`` PySPH steps [s] (start-up removed by difference; ``warm``:
+    its code is already compiled and cached, skip the compiling run)."""
     env = dict(os.environ, OMP_WAIT_POLICY="PASSIVE", OMP_NUM_THREADS=str(threads))
     # the example builds its particles with module-level dx, h and m (for its default
     # dx = 0.03); set them to the requested spacing, or the masses are 9x too large at 0.01
@@ -106,36 +109,54 @@ def run_pysph(python: str, dx: float, steps: int, threads: int) -> float:
     cmd = [python, "-c", code, str(dx), "--dx", str(dx), "--openmp", "--disable-output",
            "--pfreq", "1000000", "-q", "-d", "/tmp/pysph_dambreak_out"]
     walls = []
-    for k in (5, 5, 5 + steps):   # the first run compiles (cached afterwards)
+    for k in ((5,) if warm else (5, 5)) + (5 + steps,):   # the first run compiles (cached afterwards)
         t0 = time.perf_counter()
         subprocess.run(cmd + ["--max-steps", str(k)], env=env, check=True, stdout=subprocess.DEVNULL)
         walls.append(time.perf_counter() - t0)
-    return walls[2] - walls[1]
+    return walls[-1] - walls[-2]
 
 
 def versus_pysph(args):
+    """mesosteel and PySPH interleaved: each round times the mesosteel integrators and
+    then PySPH, so that every ratio compares runs made under the same machine load."""
     dx = 0.01
     threads = args.threads or nb.config.NUMBA_NUM_THREADS
     print(f"2D dam break, PySPH geometry, dx = {dx} m, 20,000 fluid particles; machine: {machine(threads)}")
-    results = {}
-    for integ, evals in (("verlet", 1), ("predictor_corrector", 2)):
+    integrators = (("verlet", 1), ("predictor_corrector", 2))
+    models = {}
+    for integ, _ in integrators:
         model = get_model_class("sph")(load_case(pysph_geometry_case(dx, integ, threads)))
-        nfluid = int((model.kind == 0).sum())
-        rates = time_model(model, args.steps, args.repeats)
-        best = max(rates) * nfluid / model.n_updates   # fluid particle-steps/s
-        results[integ] = best
-        print(f"mesosteel {integ:20s} ({evals} evaluation/step): {nfluid} fluid + {model.n_updates - nfluid} wall, "
-              f"{best:.3e} fluid particle-steps/s, {nfluid / best * 1e3:.2f} ms/step")
-    try:
-        wall = run_pysph(args.pysph, dx, args.steps, threads)
-    except (OSError, subprocess.CalledProcessError) as exc:
-        print(f"PySPH did not run ({exc}); install it as the docstring says")
-        return
-    rate = 20301 * args.steps / wall   # PySPH's block has 203 x 100 fluid particles
-    print(f"PySPH wcsph (PEC, 2 evaluations/step): 20301 fluid + 4852 wall, {rate:.3e} fluid particle-steps/s, "
-          f"{20301 / rate * 1e3:.2f} ms/step")
-    for integ, r in results.items():
-        print(f"ratio mesosteel {integ} / PySPH: {r / rate:.2f}")
+        model.advance(5)  # warm-up: compilation / cache load
+        models[integ] = model
+    best = {integ: 0.0 for integ, _ in integrators}
+    best_pysph = 0.0
+    for rnd in range(args.repeats):
+        load = os.getloadavg()[0]
+        line = []
+        for integ, evals in integrators:
+            model = models[integ]
+            nfluid = int((model.kind == 0).sum())
+            t0 = time.perf_counter()
+            model.advance(args.steps)
+            r = nfluid * args.steps / (time.perf_counter() - t0)   # fluid particle-steps/s
+            best[integ] = max(best[integ], r)
+            line.append((integ, evals, nfluid, model.n_updates - nfluid, r))
+        try:
+            wall = run_pysph(args.pysph, dx, args.steps, threads, warm=rnd > 0)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            print(f"PySPH did not run ({exc}); install it as the docstring says")
+            return
+        rate = 20301 * args.steps / wall   # PySPH's block has 203 x 100 fluid particles
+        best_pysph = max(best_pysph, rate)
+        print(f"round {rnd + 1} (load average {load:.1f} -> {os.getloadavg()[0]:.1f}):")
+        for integ, evals, nfluid, nwall, r in line:
+            print(f"  mesosteel {integ:20s} ({evals} evaluation/step): {nfluid} fluid + {nwall} wall, "
+                  f"{r:.3e} fluid particle-steps/s, {nfluid / r * 1e3:.2f} ms/step, ratio to PySPH {r / rate:.2f}")
+        print(f"  PySPH wcsph (PEC, 2 evaluations/step): 20301 fluid + 4852 wall, {rate:.3e} fluid particle-steps/s, "
+              f"{20301 / rate * 1e3:.2f} ms/step")
+    print("best of the rounds:")
+    for integ, r in best.items():
+        print(f"  ratio mesosteel {integ} / PySPH: {r / best_pysph:.2f} ({r:.3e} vs {best_pysph:.3e})")
 
 
 def scaling(args):

@@ -175,7 +175,9 @@ def xsph_velocity_cells(start, scell, ncell, spos, svel, smass, srho, skind, len
             svcont[s, 2] = oz
 
 
-@nb.njit(cache=True, parallel=True)
+# arcp, contract: reciprocals of loop invariants and fused multiply-adds (round-off only;
+# inf and NaN keep their meaning), ~10 % faster
+@nb.njit(cache=True, parallel=True, fastmath={"arcp", "contract"})
 def rates(order, start, scell, ncell, pos, vel, vcont, mass, rho, p_r2, c, T, ftype, kind, length, periodic, radius,
           kcode, h, dim, alpha, beta, gravity, conductivity, lj_d, lj_r0, xsph_eps, wall_friction,
           acc, dudt, drhodt, dvx, phimax):

@@ -33,6 +33,22 @@ def min_image(d, length, periodic):
 
 
 @nb.njit(cache=True)
+def _bounds(pos):
+    """Per-axis minimum and maximum of the (N >= 1, 3) positions, in one pass (NaN if a
+    position is NaN, as NumPy's min and max)."""
+    lo = pos[0].copy()
+    hi = pos[0].copy()
+    for i in range(1, pos.shape[0]):
+        for a in range(3):
+            v = pos[i, a]
+            if v < lo[a] or v != v:
+                lo[a] = v
+            if v > hi[a] or v != v:
+                hi[a] = v
+    return lo, hi
+
+
+@nb.njit(cache=True)
 def _bin(pos, lo, cell, ncell):
     n = pos.shape[0]
     ntot = ncell[0] * ncell[1] * ncell[2]
@@ -238,6 +254,7 @@ def cell_geometry(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np
     length = np.zeros(3)
     ncell = np.ones(3, np.int64)
     cell = np.ones(3)
+    pmin, pmax = _bounds(pos) if n else (np.zeros(3), np.zeros(3))
     for a in range(3):
         if periodic[a]:
             lo[a], length[a] = box_lo[a], box_hi[a] - box_lo[a]
@@ -246,8 +263,8 @@ def cell_geometry(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np
             ncell[a] = max(1, int(length[a] // radius))
             cell[a] = length[a] / ncell[a]
         else:
-            lo[a] = pos[:, a].min() if n else 0.0
-            ext = (pos[:, a].max() - lo[a]) if n else 0.0
+            lo[a] = pmin[a]
+            ext = pmax[a] - lo[a]
             ncell[a] = max(1, int(ext // radius) + 1)
             cell[a] = radius
     # keep the cell table O(N) for sparse clouds
