@@ -1,5 +1,12 @@
-"""The SPH particle equations (thesis §4.2, §4.5–4.7, App. B), as Numba pair loops over a
-compressed neighbour list (see :mod:`.neighbours`).
+"""The SPH particle equations (thesis §4.2, §4.5–4.7, App. B), as Numba pair loops.
+
+The hot path of a step (:func:`gather`, :func:`summation_density_cells`,
+:func:`xsph_velocity_cells`, :func:`rates`) scans the cells of a
+:class:`~mesosteel.sph.neighbours.CellList` over copies of the particle arrays in cell
+(slot) order, with no stored neighbour list; the other passes (viscous stress, multiphase,
+entropy, and the list forms :func:`summation_density`, :func:`xsph_velocity`) read a
+compressed neighbour list (see :mod:`.neighbours`). Both visit the neighbours in the same
+order.
 
 Particle kinds: 0 fluid, 1 fixed (takes part in every sum, does not move), 2 virtual
 (boundary particles: only Lennard-Jones repulsion, Eq. 4.58, and optionally XSPH friction).
