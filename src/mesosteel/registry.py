@@ -13,6 +13,7 @@ MODELS: dict[str, str] = {
     "cahn_hilliard": "mesosteel.pf.cahn_hilliard:CahnHilliard",
     "martensite": "mesosteel.pf.martensite:Martensite",
     "sph": "mesosteel.sph.model:SPH",
+    "sph_vdw": "mesosteel.sph.vdw:VdwSPH",
     "solidification": "mesosteel.pf.solidification:Solidification",
     "bainite": "mesosteel.pf.bainite:Bainite",
 }
