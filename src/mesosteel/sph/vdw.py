@@ -274,6 +274,7 @@ class VdwSPH(Model):
         self.sprod = np.zeros(n)     # entropy produced per particle (non-negative pair form)
         self.work_ext = 0.0          # work of the shear forcing
         self._nb_capacity = 0
+        self._nl = None
         self.stopped = False
 
         # initial internal energy from T₀: U = (d/2) k̄ T₀ − ρ^a (Eq. 4.72, cohesion over H)
@@ -308,12 +309,30 @@ class VdwSPH(Model):
             return nb.config.NUMBA_NUM_THREADS if self.pos.shape[0] >= 2000 else 1
         return min(t, nb.config.NUMBA_NUM_THREADS)
 
+    #: Verlet skin of the neighbour list, as a fraction of the cohesive support: the list
+    #: (radius support + skin) is rebuilt only when a particle has moved more than skin/2
+    SKIN = 0.1
+
     def _neighbours(self, pos):
-        nl = neighbour_list(pos, max(self.support_H, self.support_h), self.lo, self.hi, self.periodic,
-                            self._nb_capacity)
+        """Neighbour list of radius (long support + skin), rebuilt when the largest
+        displacement since the last build exceeds skin/2 (then every pair closer than the
+        support is in it). Rebuilt from ``_pos_build`` after a restart, so that the pair
+        order, and with it the result, is bit-for-bit that of an uninterrupted run."""
+        rad = max(self.support_H, self.support_h)
+        skin = self.SKIN * rad
+        if getattr(self, "_nl", None) is not None:
+            dx = self._displacement(pos, self._pos_build)
+            if float((dx**2).sum(1).max()) < (0.5 * skin) ** 2:
+                return self._nl
+        self._build_list(pos.copy())
+        return self._nl
+
+    def _build_list(self, pos_build):
+        rad = (1.0 + self.SKIN) * max(self.support_H, self.support_h)
+        nl = neighbour_list(pos_build, rad, self.lo, self.hi, self.periodic, self._nb_capacity)
         self._nb_capacity = int(1.25 * np.diff(nl.offsets).max(initial=0)) + 8
         self._nl = nl
-        return nl
+        self._pos_build = pos_build
 
     def _densities(self, pos):
         nl = self._nl
@@ -475,6 +494,7 @@ class VdwSPH(Model):
     def state_arrays(self) -> dict[str, np.ndarray]:
         out = {k: getattr(self, k).copy() for k in self._STATE}
         out["ftype"] = self.ftype.copy()
+        out["pos_build"] = self._pos_build.copy()
         out["series"] = np.array(self.series, float).reshape(-1, len(_SERIES))
         out["scalars"] = np.array([self.dt, self.work_ext, float(self.stopped), self.delta_S,
                                    float(self.equilibrium_step)])
@@ -491,7 +511,8 @@ class VdwSPH(Model):
         sc = np.asarray(arrays["scalars"])
         self.dt, self.work_ext, self.stopped = float(sc[0]), float(sc[1]), bool(sc[2])
         self.delta_S, self.equilibrium_step = float(sc[3]), int(sc[4])
-        self._neighbours(self.pos)
+        self._nb_capacity = 0
+        self._build_list(np.ascontiguousarray(arrays["pos_build"], dtype=np.float64))
 
     def check(self) -> None:
         """Positions, velocities and internal energies must be finite (ρb̄ ≥ 1 and T ≤ 0
