@@ -31,6 +31,10 @@ def test_driver_run_summary_tables_and_restart(tmp_path):
         assert rows, name
     with open(tmp_path / "a" / "profile_particles.csv") as fh:
         assert len(list(csv.DictReader(fh))) == 64
+    from mesosteel.sph.vdw_plot import plot_profiles
+
+    png = plot_profiles(tmp_path / "a")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # 20 steps, then a restart to 40: bit for bit the uninterrupted run
     mesosteel.run("vdw_drop_vacuum", out=tmp_path / "b", overrides=SMALL, steps=20, progress=False)
     mesosteel.run(restart=tmp_path / "b", steps=40, progress=False)
