@@ -6,7 +6,8 @@ Usage (from the repository root)::
 
     PYTHONPATH=src python3 benchmarks/sph_vdw.py [--steps 200] [--repeats 3] [--threads 1] [--h 2.0]
 
-Prints ms/step and particle-steps/s (median of the repeats) for both states. The first
+Prints ms/step (wall clock and process CPU time: on a shared machine the CPU time is the
+steadier figure) and particle-steps/s (median of the repeats) for both states. The first
 steps (compilation, cache load) are excluded.
 """
 from __future__ import annotations
@@ -38,15 +39,17 @@ def main() -> None:
             m._nl = None
             m._evaluate(m.pos, m.vel, m.u)
         m.advance(5)
-        times = []
+        times, cpu = [], []
         for _ in range(args.repeats):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             m.advance(args.steps)
             times.append((time.perf_counter() - t) / args.steps)
+            cpu.append((time.process_time() - c) / args.steps)
         t = statistics.median(times)
+        c = statistics.median(cpu)
         n = m.pos.shape[0]
         print(f"{state:8s} N = {n}, pairs in the list {m._nl.n_pairs}, threads {args.threads or numba.get_num_threads()}: "
-              f"{1e3 * t:.2f} ms/step, {n / t:.3g} particle-steps/s")
+              f"{1e3 * t:.2f} ms/step wall ({1e3 * c:.2f} ms CPU), {n / t:.3g} particle-steps/s")
 
 
 if __name__ == "__main__":

@@ -331,12 +331,15 @@ class VdwSPH(Model):
         rad = (1.0 + self.SKIN) * max(self.support_H, self.support_h)
         nl = neighbour_list(pos_build, rad, self.lo, self.hi, self.periodic, self._nb_capacity)
         self._nb_capacity = int(1.25 * np.diff(nl.offsets).max(initial=0)) + 8
+        self._nshort = np.zeros(pos_build.shape[0], np.int64)
+        vk.partition_short(pos_build, nl.offsets, nl.indices, self.length, self.periodic,
+                           self.support_h + self.SKIN * max(self.support_H, self.support_h), self._nshort)
         self._nl = nl
         self._pos_build = pos_build
 
     def _densities(self, pos):
         nl = self._nl
-        vk.densities(pos, self.mass, self.ftype, nl.offsets, nl.indices, self.length, self.periodic, self.kcode,
+        vk.densities(pos, self.mass, self.ftype, nl.offsets, self._nshort, nl.indices, self.length, self.periodic, self.kcode,
                      self.h, self.H, self.dim, self.a_pair, self.b_pair, self.rho, self.rho_a, self.bbar)
 
     def _eos(self, u):
@@ -364,16 +367,16 @@ class VdwSPH(Model):
         nl = self._neighbours(pos)
         self._densities(pos)
         self._eos(u)
-        o, ix = nl.offsets, nl.indices
-        vk.velocity_gradient_stress(pos, vel, self.mass, self.rho, o, ix, self.length, self.periodic, self.kcode,
+        o, ns, ix = nl.offsets, self._nshort, nl.indices
+        vk.velocity_gradient_stress(pos, vel, self.mass, self.rho, o, ns, ix, self.length, self.periodic, self.kcode,
                                     self.h, self.dim, v.shear_viscosity, v.bulk_viscosity, self.sigma, self.phi)
         eps = s.xsph_epsilon if s.xsph else 0.0
-        vk.xsph_correction(pos, vel, self.mass, self.rho, o, ix, self.length, self.periodic, self.kcode, self.h,
+        vk.xsph_correction(pos, vel, self.mass, self.rho, o, ns, ix, self.length, self.periodic, self.kcode, self.h,
                            self.dim, eps, self.dvx)
         vmove = vel + self.dvx if eps > 0 else vel
         self._shear_force(pos, self.time if t is None else t)
         vk.rates(pos, vel, vmove, self.mass, self.rho, self.P, self.c, self.T, self.sigma, self.phi, self.ftype,
-                 o, ix, self.length, self.periodic, self.kcode, self.h, self.H, self.dim, self.a_pair,
+                 o, ns, ix, self.length, self.periodic, self.kcode, self.h, self.H, self.dim, self.a_pair,
                  s.av_alpha, s.av_beta, v.conductivity, self.force, self.acc, self.dudt, self.dsdt, self.dsprod,
                  self.phimax)
 

@@ -43,7 +43,31 @@ from .neighbours import min_image
 
 
 @nb.njit(cache=True, parallel=True)
-def densities(pos, mass, ftype, offsets, idx, length, periodic, kcode, h, H, dim, a_pair, b_pair,
+def partition_short(pos, offsets, idx, length, periodic, r_short, nshort):
+    """Reorder each particle's neighbours so that those closer than ``r_short`` come
+    first, and store how many there are in ``nshort``: the short-range loops then visit
+    ``idx[offsets[i]:offsets[i] + nshort[i]]`` only. Done when the list is built, with
+    ``r_short`` = short support + skin, so it stays valid as long as the list does."""
+    r2s = r_short * r_short
+    for i in nb.prange(pos.shape[0]):
+        a = offsets[i]
+        b = offsets[i + 1] - 1
+        while a <= b:
+            j = idx[a]
+            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+            if dx * dx + dy * dy + dz * dz < r2s:
+                a += 1
+            else:
+                idx[a] = idx[b]
+                idx[b] = j
+                b -= 1
+        nshort[i] = a - offsets[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def densities(pos, mass, ftype, offsets, nshort, idx, length, periodic, kcode, h, H, dim, a_pair, b_pair,
               rho, rho_a, bbar):
     """Summation density ρ (kernel h), cohesive density ρ^a (kernel H, weighted by ā_ij)
     and mixed co-volume b̄ of every particle, in place."""
@@ -61,10 +85,11 @@ def densities(pos, mass, ftype, offsets, idx, length, periodic, kcode, h, H, dim
             dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
             r = np.sqrt(dx * dx + dy * dy + dz * dz)
             tj = ftype[j]
-            w = mass[j] * kernel_w(kcode, r, h, dim)
-            r_s += w
-            b_s += b_pair[ti, tj] * w
             a_s += a_pair[ti, tj] * mass[j] * kernel_w(kcode, r, H, dim)
+            if k < offsets[i] + nshort[i]:
+                w = mass[j] * kernel_w(kcode, r, h, dim)
+                r_s += w
+                b_s += b_pair[ti, tj] * w
         rho[i] = r_s
         rho_a[i] = a_s
         bbar[i] = b_s / r_s
@@ -102,14 +127,14 @@ def equation_of_state(rho, rho_a, bbar, u, ftype, k_fluid, dim, T, P, c):
 
 
 @nb.njit(cache=True, parallel=True)
-def velocity_gradient_stress(pos, vel, mass, rho, offsets, idx, length, periodic, kcode, h, dim, eta, zeta,
+def velocity_gradient_stress(pos, vel, mass, rho, offsets, nshort, idx, length, periodic, kcode, h, dim, eta, zeta,
                              sigma, phi):
     """Viscous stress σ_i = η[(∇v) + (∇v)ᵀ] + (ζ − 2η/d)(∇·v) I (Eq. G 7) and dissipation
     φ_i = σ_i:(∇v)_i (Eqs G 8, G 9) from (∇v)_i = (1/ρ_i) Σ_j m_j ∇W ⊗ (v_j − v_i), in
     place (``sigma`` is (N, 3, 3), entry [a, b] = σ_ab)."""
     for i in nb.prange(pos.shape[0]):
         g = np.zeros((3, 3))
-        for k in range(offsets[i], offsets[i + 1]):
+        for k in range(offsets[i], offsets[i] + nshort[i]):
             j = idx[k]
             dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
             dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
@@ -140,7 +165,7 @@ def velocity_gradient_stress(pos, vel, mass, rho, offsets, idx, length, periodic
 
 
 @nb.njit(cache=True, parallel=True)
-def xsph_correction(pos, vel, mass, rho, offsets, idx, length, periodic, kcode, h, dim, eps, dvx):
+def xsph_correction(pos, vel, mass, rho, offsets, nshort, idx, length, periodic, kcode, h, dim, eps, dvx):
     """XSPH correction δv_i = ε Σ_j (m_j/ρ̄_ij)(v_j − v_i) W_ij(h), ρ̄_ij = (ρ_i + ρ_j)/2
     (Eq. G 30), in place; dr_i/dt = v_i + δv_i."""
     for i in nb.prange(pos.shape[0]):
@@ -148,7 +173,7 @@ def xsph_correction(pos, vel, mass, rho, offsets, idx, length, periodic, kcode, 
         oy = 0.0
         oz = 0.0
         if eps > 0.0:
-            for k in range(offsets[i], offsets[i + 1]):
+            for k in range(offsets[i], offsets[i] + nshort[i]):
                 j = idx[k]
                 dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
                 dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
@@ -166,7 +191,7 @@ def xsph_correction(pos, vel, mass, rho, offsets, idx, length, periodic, kcode, 
 
 
 @nb.njit(cache=True, parallel=True)
-def rates(pos, vel, vmove, mass, rho, P, c, T, sigma, phi, ftype, offsets, idx, length, periodic, kcode, h, H,
+def rates(pos, vel, vmove, mass, rho, P, c, T, sigma, phi, ftype, offsets, nshort, idx, length, periodic, kcode, h, H,
           dim, a_pair, alpha, beta, conductivity, force, acc, dudt, dsdt, dsprod, phimax):
     """Momentum, energy and entropy rates (module docstring) in place. ``vmove`` is the
     velocity the particles move with (v + XSPH correction), used in the reversible work
@@ -207,6 +232,8 @@ def rates(pos, vel, vmove, mass, rho, P, c, T, sigma, phi, ftype, offsets, idx, 
                     coh -= aij * mj * fH * ((vmove[i, 0] - vmove[j, 0]) * dx + (vmove[i, 1] - vmove[j, 1]) * dy
                                             + (vmove[i, 2] - vmove[j, 2]) * dz)
             # short range (kernel h)
+            if k >= offsets[i] + nshort[i]:
+                continue
             f = kernel_dwdr(kcode, r, h, dim) / r
             if f == 0.0:
                 continue
