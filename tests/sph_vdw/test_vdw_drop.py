@@ -60,3 +60,24 @@ def test_energy_balance_closes(relaxed_drop):
     assert np.abs(e - e[0]).max() < 1e-3 * abs(e[0])
     # the energy did move between its parts: the drop heated up from T0 = 0.2
     assert m.mean_temperature() > 0.4
+
+
+def test_entropy_is_the_thermodynamic_state_function(relaxed_drop):
+    """Entropy consistency: the entropy integrated from Eq. G 4 equals, particle by
+    particle, the change of the vdW entropy s(ρ, T) = k̄ ln((1 − ρb̄)/ρ) + (d/2) k̄ ln T
+    between the initial and the final state (a state function, computed independently of
+    the rates). In continuous time the identity is exact per particle because the
+    reversible work is (P/ρ²) dρ/dt of the summation density; the residual is the O(dt²)
+    error of the integrator, far below 1e-3 of the total."""
+    from .conftest import SMALL_DROP, vdw_model
+
+    m, _, _ = relaxed_drop
+    m0 = vdw_model(**SMALL_DROP)
+    b, k = 0.3, 1.0
+
+    def s(rho, T):
+        return k * np.log((1 - b * rho) / rho) + k * np.log(T)  # d/2 = 1 in 2D
+
+    thermo = m.mass * (s(m.rho, m.T) - s(m0.rho, m0.T))
+    assert m.ds.sum() == pytest.approx(thermo.sum(), rel=1e-3)
+    assert np.abs(m.ds - thermo).max() < 1e-3 * np.abs(thermo).max()
