@@ -52,10 +52,10 @@ def test_two_fluids_counts_and_seeded_fluctuations():
     assert np.bincount(m1.ftype).tolist() == [61, 60]
     assert np.array_equal(m1.mass, m2.mass) and np.array_equal(m1.ftype, m2.ftype)  # seeded
     assert not np.array_equal(m1.mass, m3.mass)
-    # uniform in ±1 % of 0.6: bounded, and the standard deviation 0.006/√3 to within the
+    # uniform in ±5 % of 0.6: bounded, and the standard deviation 0.03/√3 to within the
     # sampling error of 121 draws (±20 % at 3 sigma)
-    assert np.all(np.abs(m1.mass / 0.6 - 1) <= 0.01)
-    assert np.std(m1.mass) == pytest.approx(0.006 / np.sqrt(3), rel=0.2)
+    assert np.all(np.abs(m1.mass / 0.6 - 1) <= 0.05)
+    assert np.std(m1.mass) == pytest.approx(0.03 / np.sqrt(3), rel=0.2)
     # the pair table: only B-B is cohesive
     assert m1.a_pair.tolist() == [[0.0, 0.0], [0.0, 1.018226]]
     with pytest.raises(mesosteel.errors.CaseError, match="fluid_counts"):
