@@ -661,6 +661,7 @@ class VdwSPH(Model):
             "kernel": s.kernel, "h": float(self.h), "H": float(self.H), "support": float(self.support_h),
             "xsph": bool(s.xsph), "xsph_epsilon": float(s.xsph_epsilon if s.xsph else 0.0),
             "particles": int(self.pos.shape[0]), "lattice": list(self.case.lattice.counts),
+            "boundary": self.case.lattice.boundary,
             "steps": int(self.step), "time": float(self.time),
             "equilibrium_reached": bool(self.stopped), "equilibrium_step": int(self.equilibrium_step),
             "delta_S_per_step": self.delta_S,

@@ -24,10 +24,12 @@ def _table(path: Path) -> dict[str, np.ndarray]:
     return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]} if rows else {}
 
 
-def plot_profiles(run_dir, out=None) -> Path:
+def plot_profiles(run_dir, out=None, line: bool | None = None) -> Path:
     """Write a 2 x 2 PNG (particles coloured by density; density, temperature and
-    pressure against the distance from the drop's centre) and return its path
-    (default ``DIR/previews/vdw_profiles.png``). All quantities in reduced units."""
+    pressure against the distance from the drop's centre, or, with ``line`` (default for
+    periodic runs), along x through the largest drop's centre: the profile across drops
+    of Fig. 4.21) and return its path (default ``DIR/previews/vdw_profiles.png``). All
+    quantities in reduced units."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -41,6 +43,11 @@ def plot_profiles(run_dir, out=None) -> Path:
     grid = _table(run_dir / "profile_grid.csv")
     summ = json.loads((run_dir / "summary.json").read_text())
     frame, step, time = load_frame(list_outputs(run_dir)[-1])
+    if line is None:
+        line = summ.get("boundary") == "periodic"
+    if line:
+        lx = _table(run_dir / "line_x.csv")
+        raw, grid = {}, {"r": lx["x"], **{k: lx[k] for k in ("density", "temperature", "pressure")}}
     fig, axs = plt.subplots(2, 2, figsize=(9, 7.5), dpi=90)
     ax = axs[0, 0]
     pos = np.asarray(frame.positions)
@@ -51,9 +58,10 @@ def plot_profiles(run_dir, out=None) -> Path:
                  f"{'XSPH' if summ.get('xsph') else 'no XSPH'}; step {step}, t = {time:.4g}", fontsize=9)
     for ax, key, label in ((axs[0, 1], "density", "density"), (axs[1, 0], "temperature", "temperature"),
                            (axs[1, 1], "pressure", "pressure")):
-        ax.plot(raw["r"], raw[key], ".", ms=3, alpha=0.5, label="particles (raw)")
+        if raw:
+            ax.plot(raw["r"], raw[key], ".", ms=3, alpha=0.5, label="particles (raw)")
         ax.plot(grid["r"], grid[key], "-", lw=1.5, label="kernel-interpolated")
-        ax.set_xlabel("distance from the drop's centre r")
+        ax.set_xlabel("x, on the line through the largest drop's centre" if line else "distance from the drop's centre r")
         ax.set_ylabel(label)
     ax = axs[0, 1]
     if "maxwell_liquid_density" in summ:
