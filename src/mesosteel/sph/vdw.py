@@ -204,7 +204,6 @@ class VdwSPH(Model):
         names = list(case.fluids)
         self.fluid_names = names
         fl = [case.fluids[n] for n in names]
-        nf = len(fl)
         self.k_fluid = np.array([f.k for f in fl])
         self.a_pair = np.array([[np.sqrt(fi.a * fj.a) for fj in fl] for fi in fl])
         self.b_pair = np.array([[0.5 * (fi.b + fj.b) for fj in fl] for fi in fl])
