@@ -126,6 +126,14 @@ def _cmd_plot(args) -> int:
     files = list_outputs(run_dir)
     if not files:
         raise MesosteelError(f"{args.dir}: no outputs (fields/*.h5 or particles/*.h5); is it the --out DIR of a run?")
+    if args.profiles:
+        if not (run_dir / "profile_particles.csv").is_file():
+            raise MesosteelError(f"{args.dir}: --profiles needs the radial profiles of a model = \"sph_vdw\" run "
+                                 "(profile_particles.csv); plot a field with --field instead")
+        from .sph.vdw_plot import plot_profiles
+
+        print(f"wrote {plot_profiles(run_dir, out=args.out)}")
+        return 0
     frame, step, time = load_frame(files[-1])
     names = list(scalar_items(frame))
     name = args.field or names[0]
@@ -187,6 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--step", type=int, help="which output (default: the last)")
     pl.add_argument("--movie", action="store_true", help="an animated GIF over all outputs")
     pl.add_argument("--fps", type=int, default=8, help="frames per second of the movie")
+    pl.add_argument("--profiles", action="store_true",
+                    help="van der Waals runs: density, temperature, pressure profiles across the drop(s)")
     pl.add_argument("--out", help="output file (default: DIR/previews/FIELD_STEP.png or DIR/FIELD.gif)")
     pl.set_defaults(func=_cmd_plot)
 

@@ -35,6 +35,10 @@ def test_driver_run_summary_tables_and_restart(tmp_path):
 
     png = plot_profiles(tmp_path / "a")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from mesosteel.cli import main  # the same through `mesosteel plot DIR --profiles`
+
+    assert main(["plot", str(tmp_path / "a"), "--profiles", "--out", str(tmp_path / "p.png")]) == 0
+    assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # 20 steps, then a restart to 40: bit for bit the uninterrupted run
     mesosteel.run("vdw_drop_vacuum", out=tmp_path / "b", overrides=SMALL, steps=20, progress=False)
     mesosteel.run(restart=tmp_path / "b", steps=40, progress=False)
