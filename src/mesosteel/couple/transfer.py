@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import CaseError
 from ..sph.kernels import get_kernel, kernel_w
+from ..sph.neighbours import min_image
 
 
 # --- binning of particles into bins of the kernel's support -----------------------------
@@ -65,16 +66,9 @@ def _bin_particles(pos, lo, size, nbin, dim, periodic):
     return start, order
 
 
-@nb.njit(cache=True, inline="always")
-def _sep(d, length, periodic):
-    # minimum image: positions on periodic axes are wrapped into the box by bind(), so
-    # |d| < length and one image is enough (the support must be below half the box)
-    if periodic:
-        if d > 0.5 * length:
-            d -= length
-        elif d < -0.5 * length:
-            d += length
-    return d
+# minimum image: positions on periodic axes are wrapped into the box by Transfer.bind, so
+# |d| < length and one image is enough (the support must be below half the box)
+_sep = min_image
 
 
 # --- cell-centric sums: Σ_p (coef_p) W_cp (val_p), parallel over cells ------------------
