@@ -12,6 +12,7 @@ grid fields ``phi``, ``c`` (carbon, mole fraction), ``T`` (K), ``grain_id``,
 """
 from __future__ import annotations
 
+import contextlib
 import json
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -173,3 +174,17 @@ def check_memory(nbytes: int, key: str, fix: str) -> None:
         raise CaseError(
             f"{key}: the state needs {nbytes / 2**30:.1f} GiB but only {avail / 2**30:.1f} GiB of memory is available; {fix}"
         )
+
+
+@contextlib.contextmanager
+def numba_threads(n: int):
+    """Run the enclosed Numba kernels on ``n`` threads (at most the configured number),
+    then restore the previous setting."""
+    import numba
+
+    old = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(old)

@@ -31,7 +31,7 @@ from ..config import CaseBase, RunConfig, StrictModel, format_validation_error
 from ..errors import CaseError, ModelRangeError
 from ..model import Model, ParticleFrame
 from ..pf.grid import GridConfig
-from ..pf.solidification import FlowConfig, SeedConfig, Solidification, SolidificationCase, SolidificationParams
+from ..pf.solidification import SeedConfig, Solidification, SolidificationCase, SolidificationParams
 from ..sph.kernels import KERNELS
 from ..sph.model import SPH, SPHConfig
 from ..sph.particles import FIXED, FLUID

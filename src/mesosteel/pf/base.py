@@ -1,13 +1,11 @@
 """Shared plumbing of grid models: padded fields ↔ frames, checkpoints and checks."""
 from __future__ import annotations
 
-import contextlib
-
 import numba
 import numpy as np
 
 from ..errors import ModelRangeError
-from ..model import GridFrame, Model
+from ..model import GridFrame, Model, numba_threads
 from .grid import Grid
 
 
@@ -17,15 +15,9 @@ from .grid import Grid
 PARALLEL_MIN_CELLS = 1 << 17
 
 
-@contextlib.contextmanager
 def kernel_threads(n_cells: int):
     """Run the enclosed Numba kernels on all threads, or on one for small grids."""
-    old = numba.get_num_threads()
-    numba.set_num_threads(old if n_cells >= PARALLEL_MIN_CELLS else 1)
-    try:
-        yield
-    finally:
-        numba.set_num_threads(old)
+    return numba_threads(numba.get_num_threads() if n_cells >= PARALLEL_MIN_CELLS else 1)
 
 
 class GridModel(Model):

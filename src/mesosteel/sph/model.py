@@ -40,7 +40,7 @@ from pydantic import Field, field_validator, model_validator
 
 from ..config import CaseBase, StrictModel
 from ..errors import CaseError
-from ..model import Model, ParticleFrame, check_memory, choose_dt
+from ..model import Model, ParticleFrame, check_memory, choose_dt, numba_threads
 from . import boundaries, eos, equations
 from .kernels import KERNELS
 from .neighbours import cell_list, neighbour_list
@@ -783,12 +783,8 @@ class SPH(Model):
         return self.stopped
 
     def advance(self, nsteps: int) -> None:
-        prev = nb.get_num_threads()
-        nb.set_num_threads(self._threads())
-        try:
+        with numba_threads(self._threads()):
             self._advance(nsteps)
-        finally:
-            nb.set_num_threads(prev)
 
     def _advance(self, nsteps: int) -> None:
         end = self.case.sph.end_time_s
@@ -809,12 +805,8 @@ class SPH(Model):
     def advance_to(self, time_s: float, max_steps: int = 10**7) -> int:
         """Step until ``time_s`` [s] is reached exactly (the last step is shortened).
         Returns the number of steps taken."""
-        prev = nb.get_num_threads()
-        nb.set_num_threads(self._threads())
-        try:
+        with numba_threads(self._threads()):
             return self._advance_to(time_s, max_steps)
-        finally:
-            nb.set_num_threads(prev)
 
     def _advance_to(self, time_s: float, max_steps: int) -> int:
         taken = 0

@@ -39,7 +39,7 @@ from pydantic import Field, model_validator
 
 from ..config import CaseBase, StrictModel
 from ..errors import CaseError, ModelRangeError
-from ..model import Model, ParticleFrame, check_memory, choose_dt
+from ..model import Model, ParticleFrame, check_memory, choose_dt, numba_threads
 from . import vdw_kernels as vk
 from .kernels import KERNELS, kernel_w
 from .maxwell import critical_point, maxwell
@@ -420,12 +420,8 @@ class VdwSPH(Model):
         self._eos(self.u)
 
     def advance(self, nsteps: int) -> None:
-        prev = nb.get_num_threads()
-        nb.set_num_threads(self._threads())
-        try:
+        with numba_threads(self._threads()):
             self._advance(nsteps)
-        finally:
-            nb.set_num_threads(prev)
 
     def _advance(self, nsteps: int) -> None:
         eq = self.case.equilibrium
