@@ -34,7 +34,7 @@ import numba as nb
 import numpy as np
 
 from .kernels import kernel_dwdr, kernel_w
-from .neighbours import cell_runs, min_image
+from .neighbours import cell_runs, min_image, pair_separation
 
 
 @nb.njit(cache=True, parallel=True)
@@ -404,10 +404,7 @@ def velocity_gradient(pos, vel, mass, rho, kind, offsets, idx, length, periodic,
             j = idx[k]
             if kind[j] == 2:
                 continue
-            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r = pair_separation(pos, i, j, length, periodic)
             if r == 0.0:
                 continue
             f = mass[j] * kernel_dwdr(kcode, r, h, dim) / r
@@ -474,10 +471,7 @@ def viscous_rates(pos, mass, rho, kind, sigma, phi, offsets, idx, length, period
             j = idx[k]
             if kind[j] == 2:
                 continue
-            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r = pair_separation(pos, i, j, length, periodic)
             if r == 0.0:
                 continue
             f = mass[j] * kernel_dwdr(kcode, r, h, dim) / r
@@ -599,10 +593,7 @@ def velocity_gradient_volume(pos, vel, mass, rho, kind, offsets, idx, length, pe
             j = idx[k]
             if kind[j] == 2:
                 continue
-            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r = pair_separation(pos, i, j, length, periodic)
             if r == 0.0:
                 continue
             f = vi * kernel_dwdr(kcode, r, h, dim) / r
@@ -633,10 +624,7 @@ def colour_gradient(pos, mass, rho, ftype, kind, colour_type, offsets, idx, leng
             cj = 1.0 if ftype[j] == colour_type else 0.0
             if cj == ci:
                 continue
-            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r = pair_separation(pos, i, j, length, periodic)
             if r == 0.0:
                 continue
             f = mass[j] / rho[j] * (cj - ci) * kernel_dwdr(kcode, r, h, dim) / r
@@ -692,10 +680,7 @@ def volume_stress_rates(pos, mass, rho, p, kind, sigma, phi, grad, offsets, idx,
             j = idx[k]
             if kind[j] == 2:
                 continue
-            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r = pair_separation(pos, i, j, length, periodic)
             if r == 0.0:
                 continue
             f = kernel_dwdr(kcode, r, h, dim) / r

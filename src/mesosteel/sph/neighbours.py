@@ -32,6 +32,16 @@ def min_image(d, length, periodic):
     return d
 
 
+@nb.njit(cache=True, inline="always")
+def pair_separation(pos, i, j, length, periodic):
+    """``(dx, dy, dz, r)`` of the pair ``x_i − x_j`` [m], each component the nearest
+    periodic image (the preamble of every list-based pair loop)."""
+    dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+    dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
+    dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+    return dx, dy, dz, np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
 @nb.njit(cache=True)
 def _bounds(pos):
     """Per-axis minimum and maximum of the (N >= 1, 3) positions, in one pass (NaN if a

@@ -39,7 +39,7 @@ import numba as nb
 import numpy as np
 
 from .kernels import kernel_dwdr, kernel_w
-from .neighbours import min_image
+from .neighbours import min_image, pair_separation
 
 
 @nb.njit(cache=True, parallel=True)
@@ -80,10 +80,7 @@ def densities(pos, mass, ftype, offsets, nshort, idx, length, periodic, kcode, h
         a_s = a_pair[ti, ti] * mass[i] * w0H
         for k in range(offsets[i], offsets[i + 1]):
             j = idx[k]
-            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r = pair_separation(pos, i, j, length, periodic)
             tj = ftype[j]
             a_s += a_pair[ti, tj] * mass[j] * kernel_w(kcode, r, H, dim)
             if k < offsets[i] + nshort[i]:
@@ -136,10 +133,7 @@ def velocity_gradient_stress(pos, vel, mass, rho, offsets, nshort, idx, length, 
         g = np.zeros((3, 3))
         for k in range(offsets[i], offsets[i] + nshort[i]):
             j = idx[k]
-            dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r = pair_separation(pos, i, j, length, periodic)
             if r == 0.0:
                 continue
             f = mass[j] * kernel_dwdr(kcode, r, h, dim) / r
