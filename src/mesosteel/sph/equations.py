@@ -9,7 +9,9 @@ compressed neighbour list (see :mod:`.neighbours`). Both visit the neighbours in
 order.
 
 Particle kinds: 0 fluid, 1 fixed (takes part in every sum, does not move), 2 virtual
-(boundary particles: only Lennard-Jones repulsion, Eq. 4.58, and optionally XSPH friction).
+(boundary particles: only Lennard-Jones repulsion, Eq. 4.58, and optionally XSPH friction),
+3 rigid (a fixed particle that moves with its body, :mod:`~mesosteel.sph.bodies`; its
+acceleration is summed from the fluid neighbours only: the force of the liquid on the body).
 
 Equations, for fluid/fixed particles i and neighbours j (∇W = ∇_i W_ij, r = r_i − r_j):
 
@@ -266,6 +268,8 @@ def rates(order, start, scell, ncell, pos, vel, vcont, mass, rho, p_r2, c, T, ft
                                 xy += ty
                                 xz += tz
                             continue
+                        # a rigid-body particle (kind 3) feels the fluid only
+                        fa = 0.0 if ks == 3 and kind[t] != 0 else 1.0
                         f = kernel_dwdr(kcode, r, h, dim) / r
                         gx = f * dx
                         gy = f * dy
@@ -283,7 +287,7 @@ def rates(order, start, scell, ncell, pos, vel, vcont, mass, rho, p_r2, c, T, ft
                             if -phi > pm:
                                 pm = -phi
                         mj = mass[t]
-                        term = pi_r2 + p_r2[t] + visc
+                        term = (pi_r2 + p_r2[t] + visc) * fa
                         ax -= mj * term * gx
                         ay -= mj * term * gy
                         az -= mj * term * gz
@@ -306,6 +310,10 @@ def rates(order, start, scell, ncell, pos, vel, vcont, mass, rho, p_r2, c, T, ft
                     ax += gravity[0]
                     ay += gravity[1]
                     az += gravity[2]
+                elif ks == 3:  # the body's share of the fluid force (gravity acts on the body)
+                    xx = 0.0
+                    xy = 0.0
+                    xz = 0.0
                 else:
                     ax = 0.0
                     ay = 0.0
@@ -459,9 +467,12 @@ def viscous_rates(pos, mass, rho, kind, sigma, phi, offsets, idx, length, period
       dv_i/dt += Σ_j m_j (σ_i/ρ_i² + σ_j/ρ_j²)·∇_i W_ij (antisymmetric in i, j: momentum is
       conserved to round-off);
     - internal energy, Eq. 4.13 with the viscous heating of Eq. 4.17: dU_i/dt += φ_i/ρ_i.
-    Fixed particles (kind 1) take part with their (zero) velocity: a no-slip wall."""
+    Fixed particles (kind 1) take part with their (zero) velocity: a no-slip wall; rigid-body
+    particles (kind 3) with the body's velocity, and their acceleration is summed from the
+    fluid neighbours only (the force of the liquid on the body)."""
     for i in nb.prange(pos.shape[0]):
-        if kind[i] != 0:
+        ki = kind[i]
+        if ki != 0 and ki != 3:
             continue
         ri2 = 1.0 / (rho[i] * rho[i])
         ax = 0.0
@@ -469,7 +480,7 @@ def viscous_rates(pos, mass, rho, kind, sigma, phi, offsets, idx, length, period
         az = 0.0
         for k in range(offsets[i], offsets[i + 1]):
             j = idx[k]
-            if kind[j] == 2:
+            if kind[j] == 2 or (ki == 3 and kind[j] != 0):
                 continue
             dx, dy, dz, r = pair_separation(pos, i, j, length, periodic)
             if r == 0.0:
@@ -491,7 +502,8 @@ def viscous_rates(pos, mass, rho, kind, sigma, phi, offsets, idx, length, period
         acc[i, 0] += ax
         acc[i, 1] += ay
         acc[i, 2] += az
-        dudt[i] += phi[i] / rho[i]
+        if ki == 0:
+            dudt[i] += phi[i] / rho[i]
 
 
 @nb.njit(cache=True, parallel=True)

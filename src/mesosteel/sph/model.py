@@ -44,6 +44,7 @@ from ..model import Model, ParticleFrame, check_memory, choose_dt, numba_threads
 from . import boundaries, eos, equations
 from .kernels import KERNELS
 from .neighbours import cell_list, neighbour_list
+from .bodies import RIGID, ContactConfig, RigidBodies
 from .particles import FIXED, FLUID, VIRTUAL, Particles, lattice
 
 Boundary = Literal["none", "periodic", "reflective"]
@@ -147,7 +148,14 @@ class BlockConfig(StrictModel):
     ``lo + (k + 1/2) spacing`` or (``placement = "random"``) as many points as that lattice
     holds, scattered uniformly (Fig. 4.15)."""
 
-    kind: Literal["fluid", "fixed", "virtual"] = Field("fluid", description="fluid, fixed (does not move) or virtual (wall)")
+    kind: Literal["fluid", "fixed", "virtual", "rigid"] = Field(
+        "fluid", description="fluid, fixed (does not move), virtual (wall) or rigid (part of a floating rigid body, "
+        "see [contact] and docs/sph.md)")
+    body: str | None = Field(None, description="rigid blocks: name of the body (blocks with the same name form "
+                             "one body; default: each rigid block is a body of its own)")
+    body_density_kg_m3: float | None = Field(
+        None, gt=0, description="rigid blocks: density of the solid [kg/m^3] (its mass and inertia; density_kg_m3 "
+        "is the particles' SPH density, that of the liquid around)")
     fluid: str | None = Field(None, description="name of a [fluids.<name>] section (not for virtual blocks)")
     lo_m: list[float] = Field(description="lower corner of the region [m]")
     hi_m: list[float] = Field(description="upper corner of the region [m]")
@@ -230,6 +238,7 @@ class SPHConfig(CaseBase):
     gravity: GravityConfig | None = None
     surface_tension: SurfaceTensionConfig | None = None
     report: ReportConfig = Field(default_factory=ReportConfig)
+    contact: ContactConfig | None = Field(None, description="spring-dashpot contact of rigid bodies")
 
 
 # ======================================================================================
@@ -258,6 +267,25 @@ def _scatter(n: int, lo: np.ndarray, hi: np.ndarray, dim: int, rng: np.random.Ge
     pts = np.zeros((n, 3))
     pts[:, :dim] = lo[:dim] + rng.random((n, dim)) * (hi[:dim] - lo[:dim])
     return pts
+
+
+def _displace_by_rigid(parts: list[tuple]) -> list[tuple]:
+    """Rigid blocks displace the liquid: fluid points closer to a rigid point than half the
+    fluid block's spacing (estimated from its nearest-neighbour distance) are dropped, so
+    that a fluid block may fill the whole box around the bodies."""
+    from scipy.spatial import cKDTree
+
+    rigid = np.concatenate([p[0] for p in parts if p[6][0] == RIGID]) if parts else np.zeros((0, 3))
+    tree = cKDTree(rigid)
+    out = []
+    for p in parts:
+        if p[6].size and p[6][0] == FLUID and p[0].shape[0] > 1:
+            d_nn = cKDTree(p[0]).query(p[0], k=2)[0][:, 1]
+            d, _ = tree.query(p[0])
+            keep = d >= 0.5 * float(np.median(d_nn))
+            p = tuple(a[keep] for a in p)
+        out.append(p)
+    return out
 
 
 def _alias(field: str, doc: str):
@@ -328,7 +356,7 @@ class SPH(Model):
     T = _alias("temperature", "temperatures [K]")
     s = _alias("entropy", "entropies [J/(kg K)]")
     ftype = _alias("fluid_type", "fluid type (-1 for virtual particles)")
-    kind = _alias("kind", "0 fluid, 1 fixed, 2 virtual")
+    kind = _alias("kind", "0 fluid, 1 fixed, 2 virtual, 3 rigid")
 
     def __init__(self, case: SPHConfig):
         super().__init__(case)
@@ -383,6 +411,7 @@ class SPH(Model):
 
         # particles ------------------------------------------------------------------
         parts = []
+        rigid_blocks = []  # (body name, solid density, cell volume, spacing, count, velocity) in block order
         scatters: dict[tuple, np.ndarray] = {}   # random draws by region and spacing
         for b_i, blk in enumerate(case.block):
             key = f"block[{b_i}]"
@@ -405,7 +434,15 @@ class SPH(Model):
                 if pts.shape[0] == 0:
                     raise CaseError(f"{key}: no lattice point {blk.disc} the disc; check disc_center_m/disc_radius_m")
             n = pts.shape[0]
-            kind = {"fluid": FLUID, "fixed": FIXED, "virtual": VIRTUAL}[blk.kind]
+            kind = {"fluid": FLUID, "fixed": FIXED, "virtual": VIRTUAL, "rigid": RIGID}[blk.kind]
+            if kind == RIGID:
+                if blk.body_density_kg_m3 is None:
+                    raise CaseError(f"{key}.body_density_kg_m3 is missing: a rigid block needs the solid's density")
+                if s.integrator != "verlet" or s.density == "number_density":
+                    raise CaseError(f"{key}: rigid bodies need sph.integrator = \"verlet\" and sph.density = "
+                                    "\"summation\" or \"continuity\"")
+                rigid_blocks.append((blk.body or f"block{b_i}", blk.body_density_kg_m3, float(np.prod(sp[:d])),
+                                     float(sp[:d].min()), n, blk.velocity_m_s))
             if kind == FLUID:
                 for a in range(d):
                     if bnd[a] == "reflective" and (pts[:, a].min() < self.lo[a] or pts[:, a].max() > self.hi[a]):
@@ -444,7 +481,7 @@ class SPH(Model):
                     u += f.cv_J_kgK * blk.hot_spot.amplitude_K * np.exp(-r2 / (2 * blk.hot_spot.sigma_m**2))
             mass = rho * vol
             vel = np.zeros((n, 3))
-            if blk.velocity_m_s is not None and kind == FLUID:
+            if blk.velocity_m_s is not None and kind in (FLUID, RIGID):
                 vel[:] = _vec(blk.velocity_m_s, d, f"{key}.velocity_m_s")
             parts.append((pts, vel, mass, rho, u, np.full(n, ft, np.int64), np.full(n, kind, np.int8)))
 
@@ -467,6 +504,8 @@ class SPH(Model):
         if not parts:
             raise CaseError("block: no particles; add at least one [[block]]")
 
+        if rigid_blocks:
+            parts = _displace_by_rigid(parts)
         cat = [np.concatenate([p[k] for p in parts]) for k in range(7)]
         self.particles = Particles(dim=d, position=cat[0], velocity=cat[1], mass=cat[2], density=cat[3],
                                    internal_energy=cat[4], fluid_type=cat[5], kind=cat[6])
@@ -489,6 +528,7 @@ class SPH(Model):
 
         # periodic wrap of the initial lattice
         boundaries.wrap_periodic(self.pos, self.lo, self.length, self.periodic)
+        self._setup_bodies(rigid_blocks)
 
         if s.density == "number_density":
             # masses from the blocks' densities over the particles' own number density, so
@@ -544,6 +584,9 @@ class SPH(Model):
         self._nl = None
 
         self._evaluate(self.pos, self.vel, self.u, self.rho, summation=(s.density == "summation"))
+        if self.bodies.n:
+            self.bodies.loads(self.pos, self.vel, self.mass, self.acc, self.kind, self.fixed_idx)
+        self.body_series: list[list[float]] = []
         self.mass0 = float(self.mass[self.kind != VIRTUAL].sum())
         self.energy0 = self.energies()
 
@@ -566,6 +609,36 @@ class SPH(Model):
             self.dt = lim
         self.series: list[list[float]] = []
         self._record()
+
+    def _setup_bodies(self, rigid_blocks) -> None:
+        """Rigid bodies from the rigid blocks (in block order: the rigid particles are in
+        the same order in the particle arrays)."""
+        closed = ~self.periodic & np.array([True] * self.dim + [False] * (3 - self.dim))
+        self.bodies = RigidBodies(self.dim, self.lo, self.hi, closed, self.length, self.periodic, self.gravity,
+                                  self.case.contact)
+        self.fixed_idx = np.nonzero(self.kind == FIXED)[0]
+        if not rigid_blocks:
+            return
+        ridx = np.nonzero(self.kind == RIGID)[0]
+        vol = np.zeros(self.pos.shape[0])
+        spacings, first = [], 0
+        groups: dict[str, list] = {}
+        for name, rho_s, cell, sp, n, v in rigid_blocks:
+            sel = ridx[first:first + n]
+            first += n
+            vol[sel] = cell
+            g = groups.setdefault(name, [[], rho_s, v])
+            if g[1] != rho_s:
+                raise CaseError(f"rigid blocks of body {name!r} give different body_density_kg_m3 values")
+            g[0].append(sel)
+            spacings.append(sp)
+        for name, (sels, rho_s, v) in groups.items():
+            vel = None if v is None else _vec(v, self.dim, f"body {name} velocity_m_s")
+            self.bodies.add(name, np.concatenate(sels), self.pos, vol, rho_s, vel, self.pos.shape[0])
+        self.bodies.place(self.pos, self.vel)
+        cmax = float(np.max(np.where(self.fluids.code == eos.TAIT, np.sqrt(np.maximum(self.fluids.b, 0)
+                                     * self.fluids.gamma / self.fluids.rho0), 0.0)))
+        self.bodies.finish_setup(min(spacings), cmax, 0.5 * self.support)
 
     # ----------------------------------------------------------------------------------
     # physics
@@ -700,7 +773,7 @@ class SPH(Model):
             fl = self.kind == FLUID
             rmin = float(self.rho[fl].min()) if fl.any() else 1.0
             dt5 = 0.25 * np.sqrt(rmin * (0.5 * self.support) ** 3 / (2 * np.pi * st.sigma_N_m))
-        return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3, dt4, dt5)
+        return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3, dt4, dt5, self.bodies.dt_limit())
 
     def _boundaries(self, pos_new, pos_old, vel):
         if self.reflective.any() or self.segments.shape[0]:
@@ -727,11 +800,18 @@ class SPH(Model):
             ds0 = self.dsdt.copy() if self.entropy_on else None
             rp = np.empty(n) if summ else w["rp"]
             _verlet_predict(vh, self.acc, uh, self.dudt, rh, self.drhodt, hdt, not summ, vp, up, rp)
+            bodies = self.bodies.n > 0
+            if bodies:
+                self.bodies.kick_drift(hdt, dt, new, vh, vp)
             self._evaluate(new, vp, up, rp, summ)
             self.pos = new
             vel, u = np.empty_like(vh), np.empty_like(uh)
             rho = rp if summ else np.empty_like(rh)
+            if bodies:
+                self.bodies.loads(new, vp, self.mass, self.acc, self.kind, self.fixed_idx)
             _verlet_kick(self.kind, vh, self.acc, uh, self.dudt, rh, self.drhodt, hdt, not summ, vel, u, rho)
+            if bodies:
+                self.bodies.kick(hdt, vel)
             self.vel, self.u, self.rho = vel, u, rho
             if self.entropy_on:
                 self.ds += 0.5 * dt * (ds0 + self.dsdt)
@@ -829,12 +909,14 @@ class SPH(Model):
 
     def energies(self) -> dict[str, float]:
         """Kinetic Σ m v²/2, internal Σ m U, potential −Σ m g·x and their total [J]
-        (per unit length/area in 1D/2D), over fluid and fixed particles."""
+        (per unit length/area in 1D/2D), over fluid and fixed particles; rigid bodies count
+        with their own mass and inertia (½MV² + ½ω·Iω, −M g·X), their particles with U."""
         real = self.kind != VIRTUAL
-        m = self.mass[real]
-        ke = 0.5 * float((m * (self.vel[real] ** 2).sum(1)).sum())
-        ie = float((m * self.u[real]).sum())
-        pe = -float((m * (self.pos[real] @ self.gravity)).sum()) + 0.0  # + 0.0: no "-0.0"
+        loose = (self.kind != VIRTUAL) & (self.kind != RIGID)
+        m = self.mass[loose]
+        ke = 0.5 * float((m * (self.vel[loose] ** 2).sum(1)).sum()) + self.bodies.kinetic_energy()
+        ie = float((self.mass[real] * self.u[real]).sum())
+        pe = -float((m * (self.pos[loose] @ self.gravity)).sum()) + self.bodies.potential_energy() + 0.0
         return {"kinetic_J": ke, "internal_J": ie, "potential_J": pe, "total_J": ke + ie + pe}
 
     def front_position(self) -> float:
@@ -843,8 +925,9 @@ class SPH(Model):
         return float(self.pos[fluid, 0].max()) if fluid.any() else float("nan")
 
     def momentum(self) -> np.ndarray:
-        real = self.kind != VIRTUAL
-        return (self.mass[real, None] * self.vel[real]).sum(0)[: self.dim]
+        """Σ m v over fluid and fixed particles + Σ M V over the rigid bodies [kg m/s]."""
+        loose = (self.kind != VIRTUAL) & (self.kind != RIGID)
+        return ((self.mass[loose, None] * self.vel[loose]).sum(0) + self.bodies.momentum())[: self.dim]
 
     def bubble_stats(self) -> dict[str, float]:
         """Benchmark quantities of Hysing et al. (2009) for the ``report.bubble_fluid``
@@ -879,6 +962,9 @@ class SPH(Model):
             b = self.bubble_stats()
             self.bubble_series.append([self.step, self.time, b["x_m"], b["y_m"], b["rise_velocity_m_s"],
                                        b["circularity"], b["area_m2"]])
+        b = self.bodies
+        for k in range(b.n):
+            self.body_series.append([self.step, self.time, k, *b.X[k], *b.V[k], b.W[k, 2], *b.F_fluid[k]])
         e = self.energies()
         self.series.append([self.step, self.time, self.front_position(), e["kinetic_J"], e["internal_J"],
                             e["potential_J"], e["total_J"]])
@@ -895,12 +981,15 @@ class SPH(Model):
                 "mass": self.mass.copy(), "density": self.rho.copy(), "pressure": self.p.copy(),
                 "velocity": self.vel[:, :d].copy(), "internal_energy": self.u.copy(),
                 "temperature": self.T.copy(), "entropy": self.s.copy(), "fluid_type": ft,
+                **({"body": self.bodies.bid[: self.pos.shape[0]].copy()} if self.bodies.n else {}),
             },
             length_unit="m",
             units={"mass": "kg", "density": "kg/m^3", "pressure": "Pa", "velocity": "m/s",
-                   "internal_energy": "J/kg", "temperature": "K", "entropy": "J/(kg K)", "fluid_type": "1"},
+                   "internal_energy": "J/kg", "temperature": "K", "entropy": "J/(kg K)", "fluid_type": "1",
+                   "body": "1"},
         )
 
+    _BODY_COLS = 13  # step, time, body, X (3), V (3), ω_z, F_fluid (3)
     _STATE = ("pos", "vel", "u", "rho", "mass", "acc", "dudt", "drhodt", "dvx", "phimax", "p", "c", "T", "s",
               "phi", "dsdt", "ds")
 
@@ -910,6 +999,9 @@ class SPH(Model):
         out["bubble_series"] = np.array(self.bubble_series, float).reshape(-1, 7)
         out["bubble_scalars"] = np.array([np.nan if self._perimeter0 is None else self._perimeter0])
         out["scalars"] = np.array([self.dt, float(self.stopped), float(self.n_reflections), float(self.n_capped)])
+        out["kind"] = self.kind.astype(np.int64)
+        out["body_series"] = np.array(self.body_series, float).reshape(-1, self._BODY_COLS)
+        out.update(self.bodies.state_arrays())
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -926,6 +1018,12 @@ class SPH(Model):
         sc = np.asarray(arrays["scalars"])
         self.dt, self.stopped, self.n_reflections = float(sc[0]), bool(sc[1]), int(sc[2])
         self.n_capped = int(sc[3]) if sc.size > 3 else 0
+        if "kind" in arrays:
+            self.kind[:] = np.asarray(arrays["kind"]).astype(np.int8)
+            self.fixed_idx = np.nonzero(self.kind == FIXED)[0]
+        if "body.X" in arrays:
+            self.bodies.load_state_arrays(arrays)
+            self.body_series = [list(r) for r in np.asarray(arrays["body_series"])]
 
     def check(self) -> None:
         """Positions, velocities, internal energies and densities must be finite and the
@@ -933,6 +1031,10 @@ class SPH(Model):
         from ..errors import ModelRangeError
 
         real = self.kind != VIRTUAL
+        b = self.bodies
+        if b.n and not (np.isfinite(b.X).all() and np.isfinite(b.V).all() and np.isfinite(b.W).all()):
+            k = int(np.argmax(~(np.isfinite(b.X).all(1) & np.isfinite(b.V).all(1) & np.isfinite(b.W).all(1))))
+            raise ModelRangeError("body velocity", (k,), self.step, what="is not finite (rigid body)")
         for name, arr in (("position", self.pos), ("velocity", self.vel), ("internal_energy", self.u),
                           ("density", self.rho)):
             a = arr if arr.ndim == 1 else arr.max(axis=1) + arr.min(axis=1)
@@ -992,6 +1094,15 @@ class SPH(Model):
             }
         if self.case.sph.max_speed_m_s is not None:
             out["speed_caps"] = int(self.n_capped)
+        b = self.bodies
+        if b.n:
+            out["bodies"] = {
+                name: {"mass_kg": float(b.M[k]), "centre_m": [float(x) for x in b.X[k, : self.dim]],
+                       "velocity_m_s": [float(x) for x in b.V[k, : self.dim]],
+                       "angular_velocity_rad_s": float(b.W[k, 2]) if self.dim == 2 else [float(x) for x in b.W[k]],
+                       "fluid_force_N": [float(x) for x in b.F_fluid[k, : self.dim]]}
+                for k, name in enumerate(b.names)}
+            out["contacts"] = int(b.n_touch)
         g = float(np.linalg.norm(self.gravity))
         if g > 0:
             out["gravity"] = g
@@ -1022,4 +1133,12 @@ class SPH(Model):
             tb = {c: bs[:, k] for k, c in enumerate(cols)}
             tb["step"] = bs[:, 0].astype(np.int64)
             tabs["bubble"] = tb
+        if self.bodies.n:
+            bs = np.array(self.body_series, float).reshape(-1, self._BODY_COLS)
+            cols = ["step", "time_s", "body", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "omega_z_rad_s",
+                    "fx_fluid_N", "fy_fluid_N", "fz_fluid_N"]
+            tb = {c: bs[:, k] for k, c in enumerate(cols)}
+            tb["step"] = bs[:, 0].astype(np.int64)
+            tb["body"] = bs[:, 2].astype(np.int64)
+            tabs["bodies"] = tb
         return tabs
