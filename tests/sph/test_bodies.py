@@ -34,7 +34,7 @@ def test_fluid_body_momentum_exchange_is_antisymmetric():
     fl = m.kind == 0
     m.vel[fl, :2] += 0.05 * rng.standard_normal((fl.sum(), 2))
     m._evaluate(m.pos, m.vel, m.u, m.rho, False)
-    m.bodies.loads(m.pos, m.vel, m.mass, m.acc, m.kind, m.fixed_idx)
+    m.bodies.loads(m.pos, m.vel, m.mass, m.acc, m.kind)
     liquid = m.kind == 0
     f_on_liquid = (m.mass[liquid, None] * m.acc[liquid]).sum(0)   # liquid-liquid pairs cancel
     f_on_body = m.bodies.F_fluid[0]

@@ -34,7 +34,9 @@ from ..pf.grid import GridConfig
 from ..pf.solidification import SeedConfig, Solidification, SolidificationCase, SolidificationParams
 from ..sph.kernels import KERNELS
 from ..sph.model import SPH, SPHConfig
+from ..sph.bodies import RIGID, faxen_settling_velocity
 from ..sph.particles import FIXED, FLUID
+from . import floating
 from .transfer import Transfer
 
 
@@ -63,11 +65,20 @@ class CouplingConfig(StrictModel):
     freeze_phi: float = Field(0.0, ge=-1, lt=1, description="particles where φ > this are frozen into the solid")
     max_speed: float = Field(description="bound on the liquid speed [grid length / grid time]: sets the phase "
                              "field's advection time-step limit; the run stops if the liquid exceeds it")
+    solids: Literal["floating", "fixed"] = Field(
+        "floating", description="floating: each connected solid region not touching a closed grid edge is a rigid "
+        "body that the liquid moves (its φ moves with it); fixed: every solid is held in place (a pinned seed)")
+    solid_density: float | None = Field(
+        None, gt=0, description="density of the floating crystals [grid mass / grid length^2; the liquid's "
+        "densities are in the same units]; needed with solids = \"floating\"")
 
     @model_validator(mode="after")
     def _kernel(self):
         if self.kernel not in KERNELS:
             raise ValueError(f"coupling.kernel: unknown kernel; expected one of {sorted(KERNELS)}")
+        if self.solids == "floating" and self.solid_density is None:
+            raise ValueError("coupling.solid_density is missing: floating crystals need their density "
+                             "(or set coupling.solids = \"fixed\")")
         return self
 
 
@@ -130,6 +141,11 @@ class SolidificationFlow(Model):
         self.frozen = np.zeros(self.sph.pos.shape[0], dtype=bool)
         self.n_frozen_total = 0
         self.n_released_total = 0
+        # floating crystals: the pose (centre, orientation) of each body when its φ was last
+        # written on the grid (aligned with the bodies of self.sph.bodies)
+        self.grid_X = np.zeros((0, 3))
+        self.grid_Q = np.zeros((0, 3, 3))
+        self.n_grid_moves = 0
         self._exchange()
 
     # --- coupling ----------------------------------------------------------------------
@@ -139,7 +155,7 @@ class SolidificationFlow(Model):
         g = pf.grid
         # liquid and frozen particles (the frozen ones at rest: the velocity goes to zero
         # inside the solid, no slip at its surface); walls and virtual particles take no part
-        cand = (sph.kind == FLUID) | self.frozen
+        cand = (sph.kind == FLUID) | self.frozen | (sph.kind == RIGID)
         idx = np.nonzero(cand)[0]
         pf.vel[:] = 0.0
         if idx.size == 0:
@@ -155,6 +171,10 @@ class SolidificationFlow(Model):
             raise ModelRangeError("velocity", tuple(int(i) - 1 for i in cell[1:3]), self.step,
                                   what=f"exceeds the advection limit (|vx| + |vy| > 2 x coupling.max_speed = {bound:g}); "
                                   "raise coupling.max_speed", value=float(speed.max()))
+        if self.case.coupling.solids == "floating":
+            self._move_bodies_on_grid()
+            self._update_solids()
+            return
         # freeze / release, by φ at the particles
         phi_p = t.interpolate_to_particles(g.interior(pf.fields["phi"]))
         solid = np.zeros_like(self.frozen)
@@ -167,6 +187,175 @@ class SolidificationFlow(Model):
         self.n_frozen_total += int(new.sum())
         self.n_released_total += int(gone.sum())
         self.frozen = solid
+
+    # --- floating crystals -------------------------------------------------------------
+    def _volumes(self) -> np.ndarray:
+        """Particle volumes m / ρ0 [grid length^2] (the lattice cells)."""
+        sph = self.sph
+        return sph.mass / sph.fluids.rho0[sph.ftype_eos]
+
+    def _periodic(self) -> tuple[bool, bool]:
+        return bool(self.transfer.periodic[0]), bool(self.transfer.periodic[1])
+
+    def _move_bodies_on_grid(self) -> None:
+        """Move each body's φ on the grid once it has moved a cell since φ was written."""
+        bodies = self.sph.bodies
+        if not bodies.n:
+            return
+        g = self.pf.grid
+        dx = g.spacing
+        phi = g.interior(self.pf.fields["phi"])
+        labels, _n, _att = floating.solid_regions(phi, self.case.coupling.freeze_phi, self._periodic())
+        sph = self.sph
+        new_phi = phi.copy()
+        moved = False
+        for b in range(bodies.n):
+            mem = bodies.members(b)
+            if mem.size == 0:
+                continue
+            i, j = floating.cells_of(sph.pos[mem], dx, phi.shape)
+            lab = labels[i, j]
+            lab = lab[lab > 0]
+            if lab.size == 0:
+                continue
+            region = int(np.bincount(lab).argmax())
+            R = bodies.Q[b] @ self.grid_Q[b].T
+            ang = float(np.arctan2(R[1, 0], R[0, 0]))
+            rmax = float(np.sqrt((bodies.r0[mem, :2] ** 2).sum(1)).max()) + dx
+            d = bodies._rel(bodies.X[b] - self.grid_X[b])[:2]
+            reach = int(np.ceil(6.0 * self.pf.p.W0 / dx)) + 1
+            if abs(ang) * rmax < 0.25 * dx:
+                cells = np.round(d / dx).astype(int)
+                if not cells.any():
+                    continue
+                mask = floating.support(labels, region, reach)
+                new_phi = floating.move_region(new_phi, mask, dx, self._periodic(), cells=tuple(cells))
+                self.grid_X[b, :2] += cells * dx
+            else:
+                mask = floating.support(labels, region, reach)
+                new_phi = floating.move_region(new_phi, mask, dx, self._periodic(), rotation=R[:2, :2],
+                                               old_centre=self.grid_X[b, :2], new_centre=bodies.X[b, :2])
+                self.grid_X[b] = bodies.X[b]
+                self.grid_Q[b] = bodies.Q[b]
+            moved = True
+            self.n_grid_moves += 1
+        if moved:
+            phi[...] = new_phi
+            g.fill(self.pf.fields["phi"])
+
+    def _new_body_pose(self, b: int) -> None:
+        bodies = self.sph.bodies
+        if self.grid_X.shape[0] <= b:
+            self.grid_X = np.vstack([self.grid_X, bodies.X[b][None]])
+            self.grid_Q = np.concatenate([self.grid_Q, bodies.Q[b][None]])
+        else:
+            self.grid_X[b], self.grid_Q[b] = bodies.X[b], bodies.Q[b]
+
+    def _drop_body(self, b: int) -> None:
+        self.sph.bodies.remove(b)
+        keep = np.arange(self.grid_X.shape[0]) != b
+        self.grid_X, self.grid_Q = self.grid_X[keep], self.grid_Q[keep]
+
+    def _update_solids(self) -> None:
+        """φ → particles: liquid in a floating solid region joins (or founds) its body,
+        members outside it leave; solid attached to a closed edge freezes (fixed), as with
+        ``solids = "fixed"``. The momentum Σ m v (liquid) + Σ M V (bodies) is unchanged."""
+        sph, pf, t = self.sph, self.pf, self.transfer
+        bodies = sph.bodies
+        g = pf.grid
+        thr = self.case.coupling.freeze_phi
+        rho_s = self.case.coupling.solid_density
+        phi = g.interior(pf.fields["phi"])
+        labels, nreg, attached = floating.solid_regions(phi, thr, self._periodic())
+        cand = (sph.kind == FLUID) | self.frozen | (sph.kind == RIGID)
+        idx = np.nonzero(cand)[0]
+        t.bind(sph.pos[idx, :2], sph.mass[idx] / sph.rho[idx])
+        phi_p = t.interpolate_to_particles(phi)
+        i, j = floating.cells_of(sph.pos[idx], g.spacing, phi.shape)
+        lab = np.where(phi_p > thr, labels[i, j], 0)
+        region = np.zeros(sph.pos.shape[0], np.int64)
+        region[idx] = lab
+        vol = self._volumes()
+        # bodies → regions (majority of their members); bodies that share a region merge
+        owner: dict[int, int] = {}
+        for b in range(bodies.n - 1, -1, -1):
+            mem = bodies.members(b)
+            r = region[mem]
+            r = r[r > 0]
+            reg = int(np.bincount(r).argmax()) if r.size else 0
+            if reg == 0 or attached[reg]:
+                # melted away, or stuck to a wall: release (liquid) or freeze (fixed)
+                stick = reg > 0
+                sph.kind[mem] = FIXED if stick else FLUID
+                if stick:
+                    sph.vel[mem] = 0.0
+                    self.frozen[mem] = True
+                bodies.bid[mem] = -1
+                self._drop_body(b)
+                owner = {k: (v - 1 if v > b else v) for k, v in owner.items()}
+                continue
+            if reg in owner:  # merge b into the body already owning the region
+                a = owner[reg]
+                keep = np.concatenate([bodies.members(a), mem])
+                P = bodies.M[b] * bodies.V[b]
+                bodies.bid[mem] = -1
+                self._drop_body(b)
+                a = a - 1 if a > b else a
+                owner = {k: (v - 1 if v > b else v) for k, v in owner.items()}
+                bodies.set_members(a, keep, sph.pos, vol, rho_s, momentum_change=P)
+                self._new_body_pose(a)
+                owner[reg] = a
+            else:
+                owner[reg] = b
+        # membership by region
+        for reg in range(1, nreg + 1):
+            inside = np.nonzero(region == reg)[0]
+            if attached[reg]:
+                new = inside[~self.frozen[inside]]
+                sph.kind[new] = FIXED
+                sph.vel[new] = 0.0
+                bodies.bid[new] = -1
+                self.frozen[new] = True
+                self.n_frozen_total += int(new.size)
+                continue
+            b = owner.get(reg)
+            if b is None:
+                if inside.size == 0:
+                    continue
+                P = (sph.mass[inside, None] * sph.vel[inside]).sum(0)
+                self.frozen[inside] = False
+                sph.kind[inside] = RIGID
+                b = bodies.add(f"crystal{reg}", inside, sph.pos, vol, rho_s, n_particles=sph.pos.shape[0])
+                bodies.V[b] = P / bodies.M[b]
+                self._new_body_pose(b)
+                self.n_frozen_total += int(inside.size)
+                continue
+            mem = bodies.members(b)
+            join = inside[bodies.bid[inside] != b]
+            leave = mem[region[mem] != reg]
+            if join.size == 0 and leave.size == 0:
+                continue
+            P = (sph.mass[join, None] * sph.vel[join]).sum(0) - (sph.mass[leave, None] * sph.vel[leave]).sum(0)
+            sph.kind[leave] = FLUID
+            bodies.bid[leave] = -1
+            self.frozen[join] = False
+            sph.kind[join] = RIGID
+            keep = np.concatenate([mem[region[mem] == reg], join])
+            shift = bodies.set_members(b, keep, sph.pos, vol, rho_s, momentum_change=P)
+            self.grid_X[b] = self.grid_X[b] + self.grid_Q[b] @ bodies.Q[b].T @ shift
+            self.n_frozen_total += int(join.size)
+            self.n_released_total += int(leave.size)
+        # frozen (fixed) particles no longer in an attached solid are released
+        gone = self.frozen & ~((region > 0) & attached[region])
+        sph.kind[gone] = FLUID
+        sph.vel[gone] = 0.0
+        self.frozen &= ~gone
+        self.n_released_total += int(gone.sum())
+        if bodies.n:
+            if bodies.k == 0.0 or self.case.flow.contact is None or self.case.flow.contact.stiffness_N_m is None:
+                bodies.finish_setup(float(np.sqrt(vol[sph.kind == RIGID].min())), sph.tait_sound_speed(),
+                                    0.5 * sph.support)
+            bodies.place(None, sph.vel)
 
     def advance(self, nsteps: int) -> None:
         every = self.case.coupling.exchange_every
@@ -195,7 +384,9 @@ class SolidificationFlow(Model):
         attrs = dict(pfr.attributes)
         attrs["U"] = U_p
         attrs["frozen"] = self.frozen.astype(np.int64)
-        units = dict(pfr.units, U="L/c_p (dimensionless temperature)", frozen="1")
+        attrs["body"] = sph.bodies.bid[: sph.pos.shape[0]].copy() if sph.bodies.bid.size else np.full(
+            sph.pos.shape[0], -1, np.int64)
+        units = dict(pfr.units, U="L/c_p (dimensionless temperature)", frozen="1", body="1")
         units = {k: ("grid" if v in ("m",) else v) for k, v in units.items()}
         return [gf, ParticleFrame(positions=pfr.positions, attributes=attrs, length_unit="grid", units=units)]
 
@@ -214,6 +405,13 @@ class SolidificationFlow(Model):
         d["liquid_mean_vx"] = float(v[:, 0].mean()) if liquid.any() else 0.0
         d["liquid_max_speed"] = float(np.sqrt((v**2).sum(1)).max()) if liquid.any() else 0.0
         d["frozen_particles"] = float(self.frozen.sum())
+        b = self.sph.bodies
+        if self.case.coupling.solids == "floating":
+            d["floating_crystals"] = float(b.n)
+            if b.n:
+                k = int(np.argmax(b.M))
+                d["crystal_vx"], d["crystal_vy"] = float(b.V[k, 0]), float(b.V[k, 1])
+                d["crystal_omega"] = float(b.W[k, 2])
         up, down = self._arms()
         d["tip_upstream"], d["tip_downstream"] = up, down
         return d
@@ -226,7 +424,40 @@ class SolidificationFlow(Model):
         s["frozen_total"] = self.n_frozen_total
         s["released_total"] = self.n_released_total
         s["liquid_mass_initial_plus_frozen"] = float(self.sph.mass.sum())
+        if self.case.coupling.solids == "floating":
+            s["grid_moves"] = self.n_grid_moves
+            s.update(self._settling())
         return s
+
+    def _settling(self) -> dict:
+        """With gravity: the settling speed of the heaviest crystal, −Δy/Δt of its centre
+        over the second half of the run, and the Stokes estimate for a cylinder of the
+        same area midway between the walls x = 0 and x = W (Faxén; see
+        :func:`~mesosteel.sph.bodies.faxen_settling_velocity`)."""
+        sph = self.sph
+        b = sph.bodies
+        g = float(np.linalg.norm(sph.gravity))
+        if not b.n or g == 0.0 or not sph.body_series:
+            return {}
+        k = int(np.argmax(b.M))
+        ser = np.array(sph.body_series)
+        ser = ser[ser[:, 2] == k]
+        late = ser[ser[:, 1] >= 0.5 * ser[-1, 1]]
+        if late.shape[0] < 2 or late[-1, 1] <= late[0, 1]:
+            return {}
+        up = -sph.gravity[:2] / g
+        dy = (late[-1, 3:5] - late[0, 3:5]) @ up
+        v = -float(dy / (late[-1, 1] - late[0, 1]))
+        fl = self.case.flow
+        liquid = next(iter(fl.fluids.values()))
+        rho_s = self.case.coupling.solid_density
+        area = float(b.M[k] / rho_s)
+        a = float(np.sqrt(area / np.pi))
+        half = 0.5 * (fl.domain.hi_m[0] - fl.domain.lo_m[0])
+        est = faxen_settling_velocity(a, half, liquid.viscosity_Pa_s, rho_s - liquid.rho0_kg_m3, g)
+        return {"settling_velocity": v, "settling_velocity_estimate": est, "crystal_radius": a,
+                "settling_reynolds": v * 2 * a * liquid.rho0_kg_m3 / max(liquid.viscosity_Pa_s, 1e-300),
+                "settling_window": [float(late[0, 1]), float(late[-1, 1])]}
 
     def tables(self):
         return {}
@@ -242,6 +473,8 @@ class SolidificationFlow(Model):
         out["pf.vel"] = self.pf.vel.copy()
         out["sph.kind"] = self.sph.kind.copy()
         out["frozen"] = self.frozen.astype(np.int8)
+        out["grid_pose"] = np.concatenate([self.grid_X.reshape(-1), self.grid_Q.reshape(-1),
+                                           [float(self.n_grid_moves), float(self.grid_X.shape[0])]])
         out["clocks"] = np.array([self.pf.step, self.pf.time, self.sph.step, self.sph.time,
                                   self.n_frozen_total, self.n_released_total], dtype=np.float64)
         return out
@@ -252,6 +485,11 @@ class SolidificationFlow(Model):
         self.pf.vel[:] = arrays["pf.vel"]
         self.sph.kind[:] = arrays["sph.kind"]
         self.frozen = np.asarray(arrays["frozen"]).astype(bool)
+        gp = np.asarray(arrays["grid_pose"])
+        nb_ = int(gp[-1])
+        self.grid_X = gp[: 3 * nb_].reshape(nb_, 3).copy()
+        self.grid_Q = gp[3 * nb_: 12 * nb_].reshape(nb_, 3, 3).copy()
+        self.n_grid_moves = int(gp[-2])
         c = np.asarray(arrays["clocks"])
         self.pf.step, self.pf.time, self.sph.step, self.sph.time = int(c[0]), float(c[1]), int(c[2]), float(c[3])
         self.n_frozen_total, self.n_released_total = int(c[4]), int(c[5])

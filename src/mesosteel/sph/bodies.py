@@ -240,6 +240,51 @@ class RigidBodies:
         self.names.append(name)
         return b
 
+    def members(self, b: int) -> np.ndarray:
+        """Particle indices of body ``b``."""
+        return np.nonzero(self.bid == b)[0]
+
+    def set_members(self, b: int, idx: np.ndarray, pos: np.ndarray, vol: np.ndarray, density_kg_m3: float,
+                    momentum_change: np.ndarray | None = None) -> np.ndarray:
+        """Body ``b`` is now made of the particles ``idx`` (grown, melted or merged): its mass,
+        centre of mass and inertia are recomputed from their current positions, the
+        orientation kept; the momentum is the old one plus ``momentum_change`` [kg m/s]
+        (e.g. that of the liquid it absorbed), the angular velocity is kept. Returns the
+        shift of the centre of mass [m]."""
+        old = self.members(b)
+        self.bid[old] = -1
+        p = pos[idx]
+        rel = self._rel(p - p[0])
+        m = density_kg_m3 * vol[idx]
+        M = float(m.sum())
+        X = p[0] + (m[:, None] * rel).sum(0) / M
+        shift = self._rel(X - self.X[b])
+        P = self.M[b] * (self.V[b] + np.cross(self.W[b], shift))
+        if momentum_change is not None:
+            P = P + momentum_change
+        r_world = self._rel(p - X)
+        r0 = r_world @ self.Q[b]  # Qᵀ r, row-wise
+        I0 = np.einsum("i,ij,ik->jk", m, r0, r0)
+        I0 = np.trace(I0) * np.eye(3) - I0
+        if self.dim == 2:
+            I0[2, :2] = I0[:2, 2] = 0.0
+        self.bid[idx] = b
+        self.r0[idx] = r0
+        self.X[b] = self._wrap(X)
+        self.M[b] = M
+        self.V[b] = P / M
+        self.I0[b] = I0
+        return shift
+
+    def remove(self, b: int) -> None:
+        """Drop body ``b`` (its particles must have been released: bid = −1)."""
+        keep = np.arange(self.n) != b
+        for k in ("X", "V", "W", "F", "T", "F_fluid", "Q", "I0", "M"):
+            setattr(self, k, getattr(self, k)[keep])
+        del self.names[b]
+        self.bid[self.bid == b] = -1
+        self.bid[self.bid > b] -= 1
+
     def finish_setup(self, spacing_m: float, sound_speed_m_s: float, h_m: float) -> None:
         """Contact diameter and stiffness (defaults from the spacing and the liquid's
         acoustic time step 0.25 h/c)."""
@@ -317,9 +362,10 @@ class RigidBodies:
         self.place(pos, vh)
         self.place(None, vp, V=self.V + hdt * A, W=self.W + hdt * alpha)
 
-    def loads(self, pos, vel, mass, acc, kind, fixed_idx) -> None:
+    def loads(self, pos, vel, mass, acc, kind) -> None:
         """Forces and torques at the current state: the liquid's (Σ m a over each body's
-        particles, from the rate kernels), gravity M g and contact."""
+        particles, from the rate kernels), gravity M g and contact (with the other bodies,
+        the fixed particles and the closed box faces)."""
         members, start = self._members()
         F = np.zeros((self.n, 3))
         T = np.zeros((self.n, 3))
@@ -327,6 +373,7 @@ class RigidBodies:
         self.F_fluid = F.copy()
         F += self.M[:, None] * self.gravity[None, :]
         if self.k > 0:
+            fixed_idx = np.nonzero(kind == 1)[0]
             cand = np.concatenate([members, self._near_fixed(pos, members, fixed_idx)]).astype(np.int64)
             self.n_touch = int(_contact(pos, vel, self.bid, cand, members.shape[0], self.dist, self.k, self.zeta,
                                         self.M, self.lo, self.hi, self.closed, self.length, self.periodic,

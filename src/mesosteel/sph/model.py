@@ -585,7 +585,7 @@ class SPH(Model):
 
         self._evaluate(self.pos, self.vel, self.u, self.rho, summation=(s.density == "summation"))
         if self.bodies.n:
-            self.bodies.loads(self.pos, self.vel, self.mass, self.acc, self.kind, self.fixed_idx)
+            self.bodies.loads(self.pos, self.vel, self.mass, self.acc, self.kind)
         self.body_series: list[list[float]] = []
         self.mass0 = float(self.mass[self.kind != VIRTUAL].sum())
         self.energy0 = self.energies()
@@ -616,7 +616,7 @@ class SPH(Model):
         closed = ~self.periodic & np.array([True] * self.dim + [False] * (3 - self.dim))
         self.bodies = RigidBodies(self.dim, self.lo, self.hi, closed, self.length, self.periodic, self.gravity,
                                   self.case.contact)
-        self.fixed_idx = np.nonzero(self.kind == FIXED)[0]
+        self.has_bodies = bool(rigid_blocks)
         if not rigid_blocks:
             return
         ridx = np.nonzero(self.kind == RIGID)[0]
@@ -636,9 +636,12 @@ class SPH(Model):
             vel = None if v is None else _vec(v, self.dim, f"body {name} velocity_m_s")
             self.bodies.add(name, np.concatenate(sels), self.pos, vol, rho_s, vel, self.pos.shape[0])
         self.bodies.place(self.pos, self.vel)
-        cmax = float(np.max(np.where(self.fluids.code == eos.TAIT, np.sqrt(np.maximum(self.fluids.b, 0)
-                                     * self.fluids.gamma / self.fluids.rho0), 0.0)))
-        self.bodies.finish_setup(min(spacings), cmax, 0.5 * self.support)
+        self.bodies.finish_setup(min(spacings), self.tait_sound_speed(), 0.5 * self.support)
+
+    def tait_sound_speed(self) -> float:
+        """Largest reference sound speed sqrt(γ b/ρ0) of the Tait fluids [m/s] (0 if none)."""
+        f = self.fluids
+        return float(np.max(np.where(f.code == eos.TAIT, np.sqrt(np.maximum(f.b, 0) * f.gamma / f.rho0), 0.0)))
 
     # ----------------------------------------------------------------------------------
     # physics
@@ -808,7 +811,7 @@ class SPH(Model):
             vel, u = np.empty_like(vh), np.empty_like(uh)
             rho = rp if summ else np.empty_like(rh)
             if bodies:
-                self.bodies.loads(new, vp, self.mass, self.acc, self.kind, self.fixed_idx)
+                self.bodies.loads(new, vp, self.mass, self.acc, self.kind)
             _verlet_kick(self.kind, vh, self.acc, uh, self.dudt, rh, self.drhodt, hdt, not summ, vel, u, rho)
             if bodies:
                 self.bodies.kick(hdt, vel)
@@ -981,7 +984,7 @@ class SPH(Model):
                 "mass": self.mass.copy(), "density": self.rho.copy(), "pressure": self.p.copy(),
                 "velocity": self.vel[:, :d].copy(), "internal_energy": self.u.copy(),
                 "temperature": self.T.copy(), "entropy": self.s.copy(), "fluid_type": ft,
-                **({"body": self.bodies.bid[: self.pos.shape[0]].copy()} if self.bodies.n else {}),
+                **({"body": self.bodies.bid[: self.pos.shape[0]].copy()} if self.has_bodies else {}),
             },
             length_unit="m",
             units={"mass": "kg", "density": "kg/m^3", "pressure": "Pa", "velocity": "m/s",
@@ -1020,7 +1023,6 @@ class SPH(Model):
         self.n_capped = int(sc[3]) if sc.size > 3 else 0
         if "kind" in arrays:
             self.kind[:] = np.asarray(arrays["kind"]).astype(np.int8)
-            self.fixed_idx = np.nonzero(self.kind == FIXED)[0]
         if "body.X" in arrays:
             self.bodies.load_state_arrays(arrays)
             self.body_series = [list(r) for r in np.asarray(arrays["body_series"])]
