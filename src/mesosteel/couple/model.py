@@ -31,7 +31,7 @@ from ..config import CaseBase, RunConfig, StrictModel, format_validation_error
 from ..errors import CaseError, ModelRangeError
 from ..model import Model, ParticleFrame
 from ..pf.grid import GridConfig
-from ..pf.solidification import SeedConfig, Solidification, SolidificationCase, SolidificationParams
+from ..pf.solidification import SeedConfig, Solidification, SolidificationCase, SolidificationParams, WallConfig
 from ..sph.kernels import KERNELS
 from ..sph.model import SPH, SPHConfig
 from ..sph.bodies import RIGID, faxen_settling_velocity
@@ -46,6 +46,7 @@ class PhaseFieldPart(StrictModel):
     grid: GridConfig
     solidification: SolidificationParams = Field(default_factory=SolidificationParams)
     seed: SeedConfig = Field(default_factory=SeedConfig)
+    wall: WallConfig | None = Field(None, description="fixed U on the faces of one axis (a cooled wall)")
 
 
 #: ``[flow.*]``: the SPH liquid, every section of ``model = "sph"`` but the case keys
@@ -126,7 +127,8 @@ class SolidificationFlow(Model):
         self.pf = Solidification(_sub_case(SolidificationCase, {
             "model": "solidification", "name": case.name, "run": run,
             "grid": pf.grid.model_dump(), "solidification": pf.solidification.model_dump(),
-            "seed": pf.seed.model_dump(), "flow": {"velocity": [c.max_speed, c.max_speed]}}, "pf"))
+            "seed": pf.seed.model_dump(), "flow": {"velocity": [c.max_speed, c.max_speed]},
+            **({"wall": pf.wall.model_dump()} if pf.wall is not None else {})}, "pf"))
         self.pf.vel[:] = 0.0  # the bound only sets dt; the velocity comes from the liquid
         fl = case.flow
         self.sph = SPH(_sub_case(SPHConfig, {
@@ -430,10 +432,11 @@ class SolidificationFlow(Model):
         return s
 
     def _settling(self) -> dict:
-        """With gravity: the settling speed of the heaviest crystal, −Δy/Δt of its centre
-        over the second half of the run, and the Stokes estimate for a cylinder of the
-        same area midway between the walls x = 0 and x = W (Faxén; see
-        :func:`~mesosteel.sph.bodies.faxen_settling_velocity`)."""
+        """With gravity: the settling speed of the heaviest crystal, the time average of its
+        rigid-body velocity along g over the second half of the run (its centroid also
+        moves by growth: ``centroid_settling_velocity`` is −Δy/Δt of the centre of mass),
+        and the Stokes estimate for a cylinder of the same area midway between the walls
+        x = lo and x = hi (Faxén; :func:`~mesosteel.sph.bodies.faxen_settling_velocity`)."""
         sph = self.sph
         b = sph.bodies
         g = float(np.linalg.norm(sph.gravity))
@@ -445,17 +448,19 @@ class SolidificationFlow(Model):
         late = ser[ser[:, 1] >= 0.5 * ser[-1, 1]]
         if late.shape[0] < 2 or late[-1, 1] <= late[0, 1]:
             return {}
-        up = -sph.gravity[:2] / g
-        dy = (late[-1, 3:5] - late[0, 3:5]) @ up
-        v = -float(dy / (late[-1, 1] - late[0, 1]))
+        down = sph.gravity[:2] / g
+        span = late[-1, 1] - late[0, 1]
+        v_down = late[:, 6:8] @ down
+        v = float(np.sum(0.5 * (v_down[1:] + v_down[:-1]) * np.diff(late[:, 1])) / span)
+        v_centroid = float((late[-1, 3:5] - late[0, 3:5]) @ down / span)
         fl = self.case.flow
         liquid = next(iter(fl.fluids.values()))
         rho_s = self.case.coupling.solid_density
-        area = float(b.M[k] / rho_s)
-        a = float(np.sqrt(area / np.pi))
+        a = float(np.sqrt(b.M[k] / rho_s / np.pi))
         half = 0.5 * (fl.domain.hi_m[0] - fl.domain.lo_m[0])
         est = faxen_settling_velocity(a, half, liquid.viscosity_Pa_s, rho_s - liquid.rho0_kg_m3, g)
-        return {"settling_velocity": v, "settling_velocity_estimate": est, "crystal_radius": a,
+        return {"settling_velocity": v, "settling_velocity_estimate": est, "centroid_settling_velocity": v_centroid,
+                "crystal_radius": a,
                 "settling_reynolds": v * 2 * a * liquid.rho0_kg_m3 / max(liquid.viscosity_Pa_s, 1e-300),
                 "settling_window": [float(late[0, 1]), float(late[-1, 1])]}
 

@@ -32,6 +32,7 @@ from pydantic import Field, model_validator
 from ..config import CaseBase, StrictModel
 from ..errors import CaseError
 from ..model import choose_dt
+from ..parallel.comm import mpi_sum
 from .base import GridModel, kernel_threads
 from .grid import Grid, GridConfig, require_bc
 from .solidification_kernels import advect_liquid, diagnostics_planes, flux_point, solidification_step
@@ -72,6 +73,34 @@ class SeedConfig(StrictModel):
                                              "x < radius (a flat front, for tests)")
 
 
+class WallConfig(StrictModel):
+    """``[wall]``: fixed temperatures U on the two faces of one axis (a cooled wall and the
+    melt supply, Dirichlet; φ keeps the grid's no-flux condition there)."""
+
+    axis: Literal["x", "y", "z"] = Field(description="axis whose low/high faces are held at U")
+    U: list[float] = Field(description="[low face, high face] dimensionless temperature U = (T − T_m)/(L/c_p)")
+
+    @model_validator(mode="after")
+    def _two(self):
+        if len(self.U) != 2:
+            raise ValueError("wall.U needs two values: [low face, high face]")
+        return self
+
+
+def neumann_front(U_wall: float, U_melt: float, diffusivity: float, t: float) -> float:
+    """Position s(t) = 2 k sqrt(D t) of a flat solidification front growing from a wall held
+    at ``U_wall`` into a melt at ``U_melt`` (U = 0 at the front, equal diffusivity D in
+    both phases, latent heat 1 in U units): the two-phase Neumann solution, k the root of
+    k √π e^{k²} = −U_wall/erf(k) − U_melt/erfc(k) (Carslaw & Jaeger, *Conduction of heat
+    in solids*, 1959, §11.2). Lengths and times in the model's units."""
+    from scipy.optimize import brentq
+    from scipy.special import erf, erfc
+
+    f = lambda k: k * math.sqrt(math.pi) * math.exp(k * k) + U_wall / erf(k) + U_melt / erfc(k)  # noqa: E731
+    k = brentq(f, 1e-9, 5.0)
+    return 2.0 * k * math.sqrt(diffusivity * t)
+
+
 class FlowConfig(StrictModel):
     """``[flow]``: a prescribed liquid velocity that advects U (Beckermann et al., J. Comput.
     Phys. 154 (1999) 468: the term (1 − φ)/2 v·∇U, zero in the solid)."""
@@ -87,6 +116,7 @@ class SolidificationCase(CaseBase):
     solidification: SolidificationParams = Field(default_factory=SolidificationParams)
     seed: SeedConfig = Field(default_factory=SeedConfig)
     flow: FlowConfig | None = Field(None, description="prescribed liquid flow (default none)")
+    wall: WallConfig | None = Field(None, description="fixed temperatures on the faces of one axis (default none)")
 
     @model_validator(mode="after")
     def _centre(self):
@@ -164,11 +194,23 @@ class Solidification(GridModel):
                             what="solidification (W0, tau0, eps4, diffusivity, grid.spacing)")
         phi = g.from_interior(self._seed(case.seed))
         U = g.from_interior(np.full(g.shape[: d], p.undercooling))
+        # ghosts of U: the grid's conditions, or Dirichlet on the [wall] axis
+        self._u_bc = (g.codes, g.lo, g.hi)
+        w = case.wall
+        if w is not None:
+            ax = "xyz".index(w.axis)
+            if ax >= d:
+                raise CaseError(f"wall.axis = {w.axis!r}: the grid is {d}D")
+            codes, lo, hi = g.codes.copy(), g.lo.copy(), g.hi.copy()
+            codes[ax], lo[ax], hi[ax] = 2, float(w.U[0]), float(w.U[1])
+            self._u_bc = (codes, lo, hi)
+            g.fill(U, *self._u_bc)
         self.fields = {"phi": phi, "U": U}
         self._buf = {"phi": g.zeros(), "U": g.zeros()}
         th = math.radians(p.theta0_deg)
         self._rot = (math.cos(th), math.sin(th))
         self._enthalpy0 = self.enthalpy()
+        self._shell0 = self.shell_thickness() if w is not None else None
 
     def frame(self):
         """``phi`` and ``U``; also ``T`` [K] = T_m + U L/c_p when both are given."""
@@ -216,7 +258,7 @@ class Solidification(GridModel):
                     advect_liquid(phi, U, self.vel, uo, inv_dx, self.dt, is3d, i0, i1)
 
             # both halos in flight while the planes that need neither are updated
-            reqs = g.fill_begin(phi) + g.fill_begin(U)
+            reqs = g.fill_begin(phi) + g.fill_begin(U, *self._u_bc)
             if g.distributed:
                 update(2, nx)
                 g.fill_end(reqs)
@@ -229,7 +271,7 @@ class Solidification(GridModel):
             self.step += 1
             self.time = self.step * self.dt
         g.fill(self.fields["phi"])
-        g.fill(self.fields["U"])
+        g.fill(self.fields["U"], *self._u_bc)
 
     # --- diagnostics -------------------------------------------------------------------
     def _sums(self) -> np.ndarray:
@@ -309,11 +351,23 @@ class Solidification(GridModel):
         left, right = self._crossings(self._axis_row(yz))
         return float(c[0] - left), float(right - c[0])
 
+    def shell_thickness(self) -> float:
+        """With a [wall]: the solid's mean thickness on the low face of the wall axis, the
+        column integral of (1 + φ)/2 along that axis averaged over the face [grid length]
+        (= the φ = 0 position for a flat front)."""
+        g = self.grid
+        ax = "xyz".index(self.case.wall.axis)
+        psi = 0.5 * (1.0 + g.interior(self.fields["phi"]))
+        face_cells = g.n_cells_global / g.global_shape[ax]
+        return mpi_sum(self.comm, float(psi.sum())) * g.spacing / face_cells
+
     def diagnostics(self) -> dict[str, float]:
-        """Solid volume and fraction, F, enthalpy and its relative drift, tip position."""
+        """Solid volume and fraction, F, enthalpy and its relative drift, tip position (and
+        the shell thickness with a [wall])."""
         sol, H, F = self._sums()
         vol = self.grid.n_cells_global * self.grid.cell_volume
-        return {"solid_volume": float(sol), "solid_fraction": float(sol / vol), "free_energy": float(F),
+        extra = {"shell_thickness": self.shell_thickness()} if self.case.wall is not None else {}
+        return {**extra, "solid_volume": float(sol), "solid_fraction": float(sol / vol), "free_energy": float(F),
                 "enthalpy": float(H),
                 "enthalpy_drift": float((H - self._enthalpy0) / abs(self._enthalpy0)) if self._enthalpy0 else 0.0,
                 "tip_x": float(self.tip_position())}
@@ -329,4 +383,17 @@ class Solidification(GridModel):
             vx = float(self.case.flow.velocity[0])
             s["flow_velocity"] = [float(v) for v in self.case.flow.velocity]
             s["tip_upstream"], s["tip_downstream"] = (minus, plus) if vx >= 0 else (plus, minus)
+        if self.case.wall is not None:
+            s["shell_thickness_estimate"] = self.shell_estimate()
         return s
+
+    def shell_estimate(self) -> float:
+        """The Neumann front (:func:`neumann_front`) for the wall's low-face U and the melt's
+        initial U, started at the initial shell thickness (time offset t₀ with s(t₀) = s₀)
+        [grid length]; NaN if the low face is not below the melting point."""
+        w, p = self.case.wall, self.p
+        if w.U[0] >= 0.0 or p.undercooling <= w.U[0]:
+            return math.nan
+        k = neumann_front(w.U[0], p.undercooling, 1.0, 1.0) / 2.0
+        t0 = (self._shell0 / (2.0 * k)) ** 2 / p.diffusivity
+        return neumann_front(w.U[0], p.undercooling, p.diffusivity, self.time + t0)
