@@ -46,6 +46,7 @@ class PhaseFieldPart(StrictModel):
     grid: GridConfig
     solidification: SolidificationParams = Field(default_factory=SolidificationParams)
     seed: SeedConfig = Field(default_factory=SeedConfig)
+    seeds: list[SeedConfig] = Field(default_factory=list, description="further seeds ([[pf.seeds]])")
     wall: WallConfig | None = Field(None, description="fixed U on the faces of one axis (a cooled wall)")
 
 
@@ -127,7 +128,7 @@ class SolidificationFlow(Model):
         self.pf = Solidification(_sub_case(SolidificationCase, {
             "model": "solidification", "name": case.name, "run": run,
             "grid": pf.grid.model_dump(), "solidification": pf.solidification.model_dump(),
-            "seed": pf.seed.model_dump(), "flow": {"velocity": [c.max_speed, c.max_speed]},
+            "seed": pf.seed.model_dump(), "seeds": [x.model_dump() for x in pf.seeds], "flow": {"velocity": [c.max_speed, c.max_speed]},
             **({"wall": pf.wall.model_dump()} if pf.wall is not None else {})}, "pf"))
         self.pf.vel[:] = 0.0  # the bound only sets dt; the velocity comes from the liquid
         fl = case.flow
@@ -148,6 +149,7 @@ class SolidificationFlow(Model):
         self.grid_X = np.zeros((0, 3))
         self.grid_Q = np.zeros((0, 3, 3))
         self.n_grid_moves = 0
+        self.n_merges = 0
         self._exchange()
 
     # --- coupling ----------------------------------------------------------------------
@@ -306,6 +308,7 @@ class SolidificationFlow(Model):
                 owner = {k: (v - 1 if v > b else v) for k, v in owner.items()}
                 bodies.set_members(a, keep, sph.pos, vol, rho_s, momentum_change=P)
                 self._new_body_pose(a)
+                self.n_merges += 1
                 owner[reg] = a
             else:
                 owner[reg] = b
@@ -428,6 +431,8 @@ class SolidificationFlow(Model):
         s["liquid_mass_initial_plus_frozen"] = float(self.sph.mass.sum())
         if self.case.coupling.solids == "floating":
             s["grid_moves"] = self.n_grid_moves
+            s["crystal_merges"] = self.n_merges
+            s["collisions"] = int(self.sph.bodies.collisions)
             s.update(self._settling())
         return s
 
@@ -465,7 +470,9 @@ class SolidificationFlow(Model):
                 "settling_window": [float(late[0, 1]), float(late[-1, 1])]}
 
     def tables(self):
-        return {}
+        """``bodies``: each floating crystal's centre, velocity, spin and the liquid's force
+        on it, every ``flow.sph.record_every`` SPH steps (bodies.csv)."""
+        return {k: v for k, v in self.sph.tables().items() if k == "bodies"}
 
     def check(self) -> None:
         self.pf.check()
@@ -479,7 +486,8 @@ class SolidificationFlow(Model):
         out["sph.kind"] = self.sph.kind.copy()
         out["frozen"] = self.frozen.astype(np.int8)
         out["grid_pose"] = np.concatenate([self.grid_X.reshape(-1), self.grid_Q.reshape(-1),
-                                           [float(self.n_grid_moves), float(self.grid_X.shape[0])]])
+                                           [float(self.n_merges), float(self.n_grid_moves),
+                                            float(self.grid_X.shape[0])]])
         out["clocks"] = np.array([self.pf.step, self.pf.time, self.sph.step, self.sph.time,
                                   self.n_frozen_total, self.n_released_total], dtype=np.float64)
         return out
@@ -494,7 +502,7 @@ class SolidificationFlow(Model):
         nb_ = int(gp[-1])
         self.grid_X = gp[: 3 * nb_].reshape(nb_, 3).copy()
         self.grid_Q = gp[3 * nb_: 12 * nb_].reshape(nb_, 3, 3).copy()
-        self.n_grid_moves = int(gp[-2])
+        self.n_grid_moves, self.n_merges = int(gp[-2]), int(gp[-3])
         c = np.asarray(arrays["clocks"])
         self.pf.step, self.pf.time, self.sph.step, self.sph.time = int(c[0]), float(c[1]), int(c[2]), float(c[3])
         self.n_frozen_total, self.n_released_total = int(c[4]), int(c[5])

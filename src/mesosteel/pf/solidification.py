@@ -115,14 +115,17 @@ class SolidificationCase(CaseBase):
     grid: GridConfig
     solidification: SolidificationParams = Field(default_factory=SolidificationParams)
     seed: SeedConfig = Field(default_factory=SeedConfig)
+    seeds: list[SeedConfig] = Field(default_factory=list, description="further seeds ([[seeds]], e.g. several "
+                                    "crystals); φ is the largest of all seeds' profiles")
     flow: FlowConfig | None = Field(None, description="prescribed liquid flow (default none)")
     wall: WallConfig | None = Field(None, description="fixed temperatures on the faces of one axis (default none)")
 
     @model_validator(mode="after")
     def _centre(self):
-        c = self.seed.centre
-        if c is not None and len(c) != len(self.grid.shape):
-            raise ValueError(f"seed.centre has {len(c)} entries; the grid has {len(self.grid.shape)} dimensions")
+        for s in [self.seed, *self.seeds]:
+            c = s.centre
+            if c is not None and len(c) != len(self.grid.shape):
+                raise ValueError(f"seed.centre has {len(c)} entries; the grid has {len(self.grid.shape)} dimensions")
         if self.flow is not None and len(self.flow.velocity) != len(self.grid.shape):
             raise ValueError(f"flow.velocity has {len(self.flow.velocity)} entries; the grid has "
                              f"{len(self.grid.shape)} dimensions")
@@ -192,7 +195,10 @@ class Solidification(GridModel):
         self.dt_limits = {"phi": dt_phi, "U": dt_U}
         self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety,
                             what="solidification (W0, tau0, eps4, diffusivity, grid.spacing)")
-        phi = g.from_interior(self._seed(case.seed))
+        phi0 = self._seed(case.seed)
+        for extra in case.seeds:
+            phi0 = np.maximum(phi0, self._seed(extra))
+        phi = g.from_interior(phi0)
         U = g.from_interior(np.full(g.shape[: d], p.undercooling))
         # ghosts of U: the grid's conditions, or Dirichlet on the [wall] axis
         self._u_bc = (g.codes, g.lo, g.hi)

@@ -78,10 +78,11 @@ def _contact(pos, vel, bid, cand, n_rigid_first, dist, k, zeta, bmass, lo, hi, c
     ``cand`` lists the particles that can touch: first the ``n_rigid_first`` rigid ones,
     then fixed ones (infinite mass). Pairs rigid–rigid (different bodies, each pair once)
     and rigid–fixed within ``dist``; rigid particles within dist/2 of a ``closed`` box
-    face. Returns the number of touching pairs."""
+    face. Returns the number of touching pairs, and of those between two bodies."""
     lx, ly, lz = length[0], length[1], length[2]
     px, py, pz = periodic[0], periodic[1], periodic[2]
     ntouch = 0
+    nbody = 0
     for a in range(n_rigid_first):
         i = cand[a]
         bi = bid[i]
@@ -107,6 +108,7 @@ def _contact(pos, vel, bid, cand, n_rigid_first, dist, k, zeta, bmass, lo, hi, c
             ntouch += 1
             _apply(pos, i, bi, f * nx, f * ny, f * nz, force, torque, centre, length, periodic)
             if bj >= 0:
+                nbody += 1
                 _apply(pos, j, bj, -f * nx, -f * ny, -f * nz, force, torque, centre, length, periodic)
         # closed box faces (planes), the particle's contact radius dist/2
         for ax in range(3):
@@ -127,7 +129,7 @@ def _contact(pos, vel, bid, cand, n_rigid_first, dist, k, zeta, bmass, lo, hi, c
                 fy = sgn * f if ax == 1 else 0.0
                 fz = sgn * f if ax == 2 else 0.0
                 _apply(pos, i, bi, fx, fy, fz, force, torque, centre, length, periodic)
-    return ntouch
+    return ntouch, nbody
 
 
 @nb.njit(cache=True)
@@ -182,6 +184,8 @@ class RigidBodies:
         self.gravity = np.asarray(gravity, float)
         self.contact = contact or ContactConfig()
         self.n_touch = 0
+        self._touching_bodies = 0
+        self.collisions = 0
         z3 = np.zeros((0, 3))
         self.X, self.V, self.W, self.F, self.T, self.F_fluid = (z3.copy() for _ in range(6))
         self.Q = np.zeros((0, 3, 3))
@@ -375,9 +379,11 @@ class RigidBodies:
         if self.k > 0:
             fixed_idx = np.nonzero(kind == 1)[0]
             cand = np.concatenate([members, self._near_fixed(pos, members, fixed_idx)]).astype(np.int64)
-            self.n_touch = int(_contact(pos, vel, self.bid, cand, members.shape[0], self.dist, self.k, self.zeta,
-                                        self.M, self.lo, self.hi, self.closed, self.length, self.periodic,
-                                        F, T, self.X))
+            nt, nb_ = _contact(pos, vel, self.bid, cand, members.shape[0], self.dist, self.k, self.zeta,
+                               self.M, self.lo, self.hi, self.closed, self.length, self.periodic, F, T, self.X)
+            if nb_ > 0 and self._touching_bodies == 0:
+                self.collisions += 1  # a new body-body contact begins
+            self.n_touch, self._touching_bodies = int(nt), int(nb_)
         if self.dim == 2:
             F[:, 2] = 0.0
             T[:, :2] = 0.0
@@ -425,7 +431,8 @@ class RigidBodies:
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         out = {f"body.{k}": np.asarray(getattr(self, k)).copy() for k in self._STATE}
-        out["body.scalars"] = np.array([self.dist, self.k, float(self.n_touch)])
+        out["body.scalars"] = np.array([self.dist, self.k, float(self.n_touch), float(self._touching_bodies),
+                                        float(self.collisions)])
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -434,6 +441,7 @@ class RigidBodies:
             setattr(self, k, np.ascontiguousarray(a, dtype=np.int64 if k == "bid" else np.float64))
         sc = np.asarray(arrays["body.scalars"])
         self.dist, self.k, self.n_touch = float(sc[0]), float(sc[1]), int(sc[2])
+        self._touching_bodies, self.collisions = int(sc[3]), int(sc[4])
         while len(self.names) < self.n:
             self.names.append(f"body{len(self.names)}")
         del self.names[self.n:]

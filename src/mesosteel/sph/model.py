@@ -206,6 +206,17 @@ class GravityConfig(StrictModel):
     g_m_s2: list[float] = Field(description="gravitational acceleration vector [m/s^2], e.g. [0, -9.81]")
 
 
+class StirringConfig(StrictModel):
+    """The ``[stirring]`` section: a rotating body force on the liquid, as an electromagnetic
+    stirrer's Lorentz force in a round mould (azimuthal, growing linearly from the axis):
+    a = A (−(y − y_c), x − x_c) / R inside the radius R, zero outside. Acts on fluid
+    particles only (2D and 3D; about the z axis)."""
+
+    amplitude_m_s2: float = Field(description="A, the force per unit mass at r = R [m/s^2] (> 0: anticlockwise)")
+    centre_m: list[float] = Field(description="axis (x_c, y_c) [m]")
+    radius_m: float = Field(gt=0, description="R [m]")
+
+
 class ReportConfig(StrictModel):
     """The ``[report]`` section: case-specific results in summary()."""
 
@@ -239,6 +250,7 @@ class SPHConfig(CaseBase):
     surface_tension: SurfaceTensionConfig | None = None
     report: ReportConfig = Field(default_factory=ReportConfig)
     contact: ContactConfig | None = Field(None, description="spring-dashpot contact of rigid bodies")
+    stirring: StirringConfig | None = Field(None, description="rotating body force on the liquid")
 
 
 # ======================================================================================
@@ -750,6 +762,15 @@ class SPH(Model):
             equations.entropy_rate(pos, self.mass, rho, self.T, self.phi, self.ftype_eos, self.kind, nl.offsets,
                                    nl.indices, self.length, self.periodic, self.kernel.code, self.h, self.dim,
                                    f.conductivity, self.dsdt)
+        st = self.case.stirring
+        if st is not None:
+            fl = self.kind == FLUID
+            rx = pos[fl, 0] - st.centre_m[0]
+            ry = pos[fl, 1] - st.centre_m[1]
+            on = (rx * rx + ry * ry) < st.radius_m**2
+            k = st.amplitude_m_s2 / st.radius_m
+            self.acc[fl, 0] -= np.where(on, k * ry, 0.0)
+            self.acc[fl, 1] += np.where(on, k * rx, 0.0)
         if not s.energy:
             self.dudt[:] = 0.0
 
@@ -1105,6 +1126,7 @@ class SPH(Model):
                        "fluid_force_N": [float(x) for x in b.F_fluid[k, : self.dim]]}
                 for k, name in enumerate(b.names)}
             out["contacts"] = int(b.n_touch)
+            out["collisions"] = int(b.collisions)
         g = float(np.linalg.norm(self.gravity))
         if g > 0:
             out["gravity"] = g
