@@ -99,3 +99,15 @@ def test_sph_box_must_be_the_grid_box(tmp_path):
     with pytest.raises(CaseError, match="flow.domain"):
         run(case, out=tmp_path / "x", progress=False)
     assert not (tmp_path / "x").exists()
+
+
+def test_alloy_dendrite_grows_into_the_flow(tmp_path):
+    """The solute model in the coupled run: the liquid carries the rejected solute
+    downstream, so the arm facing the flow grows faster (measured 17.8 against 13.8
+    W0, 15.8 for both without flow, after 600 steps)."""
+    d = _small(v=1.0, steps=600)
+    d["pf"]["solidification"] = {"model": "alloy", "partition": 0.15, "diffusivity": 2.0, "eps4": 0.05,
+                                 "undercooling": -0.55}
+    s = run(d, out=tmp_path / "alloy", progress=False)
+    assert s["tip_upstream"] > s["tip_downstream"] + 2.0 * 0.8   # more than two cells
+    assert s["solute"] > 0

@@ -35,18 +35,31 @@ from ..model import choose_dt
 from ..parallel.comm import mpi_sum
 from .base import GridModel, kernel_threads
 from .grid import Grid, GridConfig, require_bc
-from .solidification_kernels import advect_liquid, diagnostics_planes, flux_point, solidification_step
+from .solidification_kernels import (advect_liquid, alloy_phi_step, alloy_U_step, diagnostics_planes, flux_point,
+                                     solidification_step)
 
 #: a₂ of the thin-interface analysis (Karma & Rappel 1998): λ = D τ0 / (a₂ W0²) gives zero kinetics
 A2_KARMA_RAPPEL = 0.6267
 
 
 class SolidificationParams(StrictModel):
-    """``[solidification]``: the Karma–Rappel parameters (grid units)."""
+    """``[solidification]``: the Karma–Rappel parameters (grid units).
+
+    ``model = "thermal"`` (default, PFHub BM3): U is the temperature (T − T_m)/(L/c_p) of a
+    pure melt. ``model = "alloy"``: an isothermal dilute binary alloy (Karma 2001,
+    Echebarria et al. 2004): U is the solute supersaturation variable, D the solute
+    diffusivity in the liquid (none in the solid), ``partition`` the coefficient k, with
+    the anti-trapping current; ``undercooling`` is then the melt's U = −Ω (Ω the
+    supersaturation (c_l⁰ − c∞)/((1 − k) c_l⁰))."""
+
+    model: Literal["thermal", "alloy"] = Field("thermal", description="thermal (pure melt, U temperature) or "
+                                               "alloy (isothermal dilute binary, U solute supersaturation)")
+    partition: float = Field(0.15, gt=0, lt=1, description="alloy: partition coefficient k = c_s/c_l at the interface")
 
     W0: float = Field(1.0, gt=0, description="interface width W0 [grid length unit]")
     tau0: float = Field(1.0, gt=0, description="relaxation time τ0 [grid time unit]")
-    diffusivity: float = Field(10.0, gt=0, description="thermal diffusivity D [length²/time]")
+    diffusivity: float = Field(10.0, gt=0, description="diffusivity D of U (thermal; alloy: solute in the "
+                               "liquid) [length²/time]")
     eps4: float = Field(0.05, ge=0, lt=1.0 / 15.0,
                         description="anisotropy strength ε₄ (below 1/15: no missing orientations)")
     theta0_deg: float = Field(0.0, description="crystal orientation θ0, rotation about z [degrees]")
@@ -182,6 +195,14 @@ class Solidification(GridModel):
         self.stiffness = stiffness_max(p.W0, p.eps4, d)
         f2 = 2.0 + 4.0 * self.lam * (abs(p.undercooling) + 1.0) * 2.0 / (3.0 * math.sqrt(3.0))
         dt_phi = 2.0 * p.tau0 * a_min**2 / (self.stiffness * 4.0 * d / g.spacing**2 + f2)
+        self.alloy = p.model == "alloy"
+        if self.alloy:
+            # τ [1 + (1 − k)U] with U in [Δ, 0]: the relaxation is faster where U < 0
+            fac = 1.0 + (1.0 - p.partition) * min(p.undercooling, 0.0)
+            if fac <= 0.0:
+                raise CaseError(f"solidification.undercooling = {p.undercooling:g}: with model = \"alloy\" the "
+                                f"melt's U must exceed −1/(1 − k) = {-1.0 / (1.0 - p.partition):g} (c > 0)")
+            dt_phi *= fac
         dt_U = g.stable_dt_diffusion(p.diffusivity)
         self.vel = None
         if case.flow is not None:
@@ -199,7 +220,11 @@ class Solidification(GridModel):
         for extra in case.seeds:
             phi0 = np.maximum(phi0, self._seed(extra))
         phi = g.from_interior(phi0)
-        U = g.from_interior(np.full(g.shape[: d], p.undercooling))
+        if p.model == "alloy":
+            # the melt at U = Δ, the seed at the interface equilibrium U = 0 (c_s = k c_l⁰)
+            U = g.from_interior(p.undercooling * 0.5 * (1.0 - phi0))
+        else:
+            U = g.from_interior(np.full(g.shape[: d], p.undercooling))
         # ghosts of U: the grid's conditions, or Dirichlet on the [wall] axis
         self._u_bc = (g.codes, g.lo, g.hi)
         w = case.wall
@@ -257,6 +282,14 @@ class Solidification(GridModel):
             phi, U = self.fields["phi"], self.fields["U"]
             po, uo = self._buf["phi"], self._buf["U"]
 
+            if self.alloy:
+                self._alloy_step(phi, U, po, uo, inv_dx, c0, s0, is3d)
+                self.fields["phi"], self._buf["phi"] = po, phi
+                self.fields["U"], self._buf["U"] = uo, U
+                self.step += 1
+                self.time = self.step * self.dt
+                continue
+
             def update(i0, i1):
                 solidification_step(phi, U, po, uo, inv_dx, p.tau0, p.W0**2, p.eps4, c0, s0, self.lam,
                                     p.diffusivity, self.dt, is3d, i0, i1)
@@ -278,6 +311,27 @@ class Solidification(GridModel):
             self.time = self.step * self.dt
         g.fill(self.fields["phi"])
         g.fill(self.fields["U"], *self._u_bc)
+
+    def _alloy_step(self, phi, U, po, uo, inv_dx, c0, s0, is3d) -> None:
+        """One step of the alloy model: φ first, then U with ∂φ/∂t (anti-trapping), then
+        the advection by the liquid (ghosts filled between the passes)."""
+        g, p = self.grid, self.p
+        nx = g.shape[0]
+        g.fill(phi)
+        g.fill(U, *self._u_bc)
+        alloy_phi_step(phi, U, po, inv_dx, p.tau0, p.W0**2, p.eps4, c0, s0, self.lam, p.partition, self.dt, is3d,
+                       1, nx + 1)
+        g.fill(po)
+        alloy_U_step(phi, po, U, uo, inv_dx, p.diffusivity, p.W0, p.partition, self.dt, is3d, 1, nx + 1)
+        if self.vel is not None:
+            advect_liquid(phi, U, self.vel, uo, inv_dx, self.dt, is3d, 1, nx + 1)
+
+    def solute(self) -> float:
+        """Alloy: total solute ∫ c/c_l⁰ dV = ∫ B(φ)[1 + (1 − k)U] dV [grid volume]."""
+        g, k = self.grid, self.p.partition
+        phi, U = g.interior(self.fields["phi"]), g.interior(self.fields["U"])
+        c = 0.5 * (1.0 + k - (1.0 - k) * phi) * (1.0 + (1.0 - k) * U)
+        return mpi_sum(self.comm, float(c.sum())) * g.cell_volume
 
     # --- diagnostics -------------------------------------------------------------------
     def _sums(self) -> np.ndarray:
@@ -373,6 +427,8 @@ class Solidification(GridModel):
         sol, H, F = self._sums()
         vol = self.grid.n_cells_global * self.grid.cell_volume
         extra = {"shell_thickness": self.shell_thickness()} if self.case.wall is not None else {}
+        if self.alloy:
+            extra["solute"] = self.solute()
         return {**extra, "solid_volume": float(sol), "solid_fraction": float(sol / vol), "free_energy": float(F),
                 "enthalpy": float(H),
                 "enthalpy_drift": float((H - self._enthalpy0) / abs(self._enthalpy0)) if self._enthalpy0 else 0.0,

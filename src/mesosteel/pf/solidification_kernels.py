@@ -228,3 +228,98 @@ def advect_liquid(phi, U, vel, U_out, inv_dx, dt, is3d, i_lo, i_hi):
                     vz = vel[2, i, j, k]
                     adv += vz * (u - U[i, j, k - 1] if vz > 0.0 else U[i, j, k + 1] - u)
                 U_out[i, j, k] -= dt * lf * adv * inv_dx
+
+
+# --------------------------------------------------------------------------------------
+# dilute binary alloy, isothermal (Karma, PRL 87 (2001) 115701; Echebarria, Folch, Karma &
+# Plapp, PRE 70 (2004) 061604), grid units, φ = +1 solid, k the partition coefficient:
+#
+#   τ(n) [1 + (1 − k)U] ∂φ/∂t = [φ − λU(1 − φ²)](1 − φ²) + ∇·J
+#   B(φ) ∂U/∂t = ∇·(D q(φ) ∇U − j_at) + ½ [1 + (1 − k)U] ∂φ/∂t
+#
+# with B(φ) = (1 + k − (1 − k)φ)/2, q(φ) = (1 − φ)/2 (no diffusion in the solid) and the
+# anti-trapping current j_at = −(W0/(2√2)) [1 + (1 − k)U] ∂φ/∂t ∇φ/|∇φ|. U is the solute
+# supersaturation variable: c/c_l⁰ = B(φ) [1 + (1 − k)U] (c_l⁰ the liquidus composition),
+# U = 0 at a flat interface in equilibrium, U = −Ω far in a melt of supersaturation Ω.
+
+A_TRAP = 1.0 / (2.0 * np.sqrt(2.0))
+
+
+@nb.njit(parallel=True, cache=True)
+def alloy_phi_step(phi, U, phi_out, inv_dx, tau0, W02, eps4, c0, s0, lam, k, dt, is3d, i_lo, i_hi):
+    """φ' = φ + dt {[φ − λU(1 − φ²)](1 − φ²) + ∇·J} / (τ(n)[1 + (1 − k)U]) on x-planes
+    ``i_lo <= i < i_hi`` (ghosts of φ, U filled)."""
+    ny = phi.shape[1] - 2
+    nz = phi.shape[2] - 2
+    h = 0.5 * inv_dx
+    for i in prange(i_lo, i_hi):
+        for j in range(1, ny + 1):
+            for kk in range(1, nz + 1):
+                p = phi[i, j, kk]
+                u = U[i, j, kk]
+                gx = (phi[i + 1, j, kk] - phi[i - 1, j, kk]) * h
+                gy = (phi[i, j + 1, kk] - phi[i, j - 1, kk]) * h
+                gz = 0.0
+                if is3d:
+                    gz = (phi[i, j, kk + 1] - phi[i, j, kk - 1]) * h
+                a = _aniso_a(c0 * gx + s0 * gy, -s0 * gx + c0 * gy, gz, eps4)
+                one_m = 1.0 - p * p
+                rhs = (p - lam * u * one_m) * one_m + _div_flux(phi, i, j, kk, inv_dx, W02, eps4, c0, s0, is3d)
+                phi_out[i, j, kk] = p + dt * rhs / (tau0 * a * a * (1.0 + (1.0 - k) * u))
+
+
+@nb.njit(inline="always")
+def _alloy_face(phi, dphi, U, i, j, kk, di, dj, dk, inv_dx, D, W0, k, inv_dt, is3d):
+    """(D q ∇U − j_at)·n on the face between (i, j, kk) and its neighbour (di, dj, dk)
+    (one of the three is ±1), n the outward normal."""
+    i2, j2, k2 = i + di, j + dj, kk + dk
+    q4 = 0.25 * inv_dx
+    pf = 0.5 * (phi[i, j, kk] + phi[i2, j2, k2])
+    q = min(max(0.5 * (1.0 - pf), 0.0), 1.0)
+    # derivatives along the outward normal n (towards the neighbour); ∇φ on the face: the
+    # normal component by the two-point difference, the tangential ones averaged
+    dUn = (U[i2, j2, k2] - U[i, j, kk]) * inv_dx
+    gn = (phi[i2, j2, k2] - phi[i, j, kk]) * inv_dx
+    if di != 0:
+        gt1 = ((phi[i, j + 1, kk] + phi[i2, j + 1, kk]) - (phi[i, j - 1, kk] + phi[i2, j - 1, kk])) * q4
+        gt2 = ((phi[i, j, kk + 1] + phi[i2, j, kk + 1]) - (phi[i, j, kk - 1] + phi[i2, j, kk - 1])) * q4 if is3d else 0.0
+    elif dj != 0:
+        gt1 = ((phi[i + 1, j, kk] + phi[i + 1, j2, kk]) - (phi[i - 1, j, kk] + phi[i - 1, j2, kk])) * q4
+        gt2 = ((phi[i, j, kk + 1] + phi[i, j2, kk + 1]) - (phi[i, j, kk - 1] + phi[i, j2, kk - 1])) * q4 if is3d else 0.0
+    else:
+        gt1 = ((phi[i + 1, j, kk] + phi[i + 1, j, k2]) - (phi[i - 1, j, kk] + phi[i - 1, j, k2])) * q4
+        gt2 = ((phi[i, j + 1, kk] + phi[i, j + 1, k2]) - (phi[i, j - 1, kk] + phi[i, j - 1, k2])) * q4
+    g2 = gn * gn + gt1 * gt1 + gt2 * gt2
+    f = D * q * dUn
+    if g2 > GRAD2_TINY:
+        dtp = 0.5 * (dphi[i, j, kk] + dphi[i2, j2, k2]) * inv_dt
+        cu = 1.0 + (1.0 - k) * 0.5 * (U[i, j, kk] + U[i2, j2, k2])
+        f += A_TRAP * W0 * cu * dtp * gn / np.sqrt(g2)
+    return f
+
+
+@nb.njit(parallel=True, cache=True)
+def alloy_U_step(phi, phi_new, U, U_out, inv_dx, D, W0, k, dt, is3d, i_lo, i_hi):
+    """U' = U + dt {∇·(D q ∇U − j_at) + ½[1 + (1 − k)U] ∂φ/∂t} / B(φ) on x-planes
+    ``i_lo <= i < i_hi``; ∂φ/∂t = (φ' − φ)/dt. Ghosts of φ, φ' and U filled."""
+    nx = phi.shape[0] - 2
+    ny = phi.shape[1] - 2
+    nz = phi.shape[2] - 2
+    inv_dt = 1.0 / dt
+    dphi = phi_new - phi
+    for i in prange(i_lo, i_hi):
+        for j in range(1, ny + 1):
+            for kk in range(1, nz + 1):
+                div = (_alloy_face(phi, dphi, U, i, j, kk, 1, 0, 0, inv_dx, D, W0, k, inv_dt, is3d)
+                       + _alloy_face(phi, dphi, U, i, j, kk, -1, 0, 0, inv_dx, D, W0, k, inv_dt, is3d)
+                       + _alloy_face(phi, dphi, U, i, j, kk, 0, 1, 0, inv_dx, D, W0, k, inv_dt, is3d)
+                       + _alloy_face(phi, dphi, U, i, j, kk, 0, -1, 0, inv_dx, D, W0, k, inv_dt, is3d))
+                if is3d:
+                    div += (_alloy_face(phi, dphi, U, i, j, kk, 0, 0, 1, inv_dx, D, W0, k, inv_dt, is3d)
+                            + _alloy_face(phi, dphi, U, i, j, kk, 0, 0, -1, inv_dx, D, W0, k, inv_dt, is3d))
+                p = phi[i, j, kk]
+                u = U[i, j, kk]
+                B = 0.5 * (1.0 + k - (1.0 - k) * p)
+                src = 0.5 * (1.0 + (1.0 - k) * u) * dphi[i, j, kk] * inv_dt
+                U_out[i, j, kk] = u + dt * (div * inv_dx + src) / B
+    return nx
