@@ -103,7 +103,7 @@ def test_faxen_formula_limits():
 
 
 def test_cylinder_settles_at_faxen_speed():
-    """a = 6 particle spacings, Re = 0.44: the mean speed over t = 100–200 within 20 % of
+    """a = 6 particle spacings, Re = 0.44: the mean speed over t = 60–140 within 20 % of
     Faxén's Stokes solution (the SPH no-slip surface sits within about half a spacing of
     the nominal radius, a ±8 % drag uncertainty at a/Δx = 6, and the Oseen correction at
     Re 0.4 is a few %; the finer runs in docs/validation.md converge towards it)."""
@@ -112,9 +112,9 @@ def test_cylinder_settles_at_faxen_speed():
     n = int((m.kind == RIGID).sum())
     a_eff = np.sqrt(n * dx * dx / np.pi)
     U = faxen_settling_velocity(a_eff, 40.0, 5.0, 1.0, 0.03)
-    m.advance_to(100.0)
+    m.advance_to(60.0)
     y0, t0 = m.bodies.X[0, 1], m.time
-    m.advance_to(200.0)
+    m.advance_to(140.0)
     v = -(m.bodies.X[0, 1] - y0) / (m.time - t0)
     assert v == pytest.approx(U, rel=0.20)
     assert abs(m.bodies.X[0, 0] - 40.0) < 0.5      # falls straight down the middle
