@@ -42,6 +42,12 @@ def test_whole_cell_move_is_exact():
     # exact but for the tanh tail beyond the 12-cell reach, which stays behind:
     # 1 + φ = 2/(1 + e^{√2 d}) ≈ 1e-7 there
     np.testing.assert_allclose(moved, _disc(shape, (27.0, 17.0), 6.0), rtol=0, atol=5e-7)
+    # U on the support travels with the body (the solid's composition/temperature), exactly
+    U = np.random.default_rng(1).standard_normal(shape)
+    _, U2 = floating.move_region(phi, mask, 1.0, (False, False), cells=(7, 2), U=U)   # support stays inside
+    on = np.roll(np.roll(mask, 7, axis=0), 2, axis=1)
+    assert np.array_equal(U2[on], np.roll(np.roll(U, 7, axis=0), 2, axis=1)[on])
+    assert np.array_equal(U2[~on], U[~on])
 
 
 def test_rotation_about_centre_keeps_a_disc():

@@ -8,7 +8,7 @@ forces and motion, is :mod:`mesosteel.sph.bodies`):
   to a wall and stay fixed; the others float;
 - :func:`move_region` moves one body's part of φ rigidly: ψ = (φ + 1)/2 restricted to the
   cells nearer to this region than to any other solid (within ``reach`` cells) is taken out
-  and put back displaced. A pure translation is applied in whole cells (exact, no
+  and put back displaced; U (temperature or solute) on that support moves with it. A pure translation is applied in whole cells (exact, no
   smearing); a rotation (or a translation with one) is resampled with bilinear
   interpolation. The caller keeps, per body, the pose at which its φ was last written and
   moves φ once the body has moved by a cell, so φ lags the particles by under one cell.
@@ -83,34 +83,47 @@ def _shift(a: np.ndarray, s, periodic) -> np.ndarray:
     return out
 
 
+def _moved(a: np.ndarray, spacing: float, periodic, cells, rotation, old_centre, new_centre, order: int = 1):
+    """``a`` moved rigidly: by whole ``cells`` or by x ↦ new_centre + R (x − old_centre)."""
+    if rotation is None:
+        return _shift(a, cells, periodic)
+    nx, ny = a.shape
+    X, Y = np.meshgrid((np.arange(nx) + 0.5) * spacing, (np.arange(ny) + 0.5) * spacing, indexing="ij")
+    L = np.array([nx, ny]) * spacing
+    dx = X - new_centre[0]
+    dy = Y - new_centre[1]
+    if periodic[0]:
+        dx -= L[0] * np.round(dx / L[0])
+    if periodic[1]:
+        dy -= L[1] * np.round(dy / L[1])
+    R = np.asarray(rotation)
+    sx = old_centre[0] + R[0, 0] * dx + R[1, 0] * dy  # Rᵀ (x − new centre) + old centre
+    sy = old_centre[1] + R[0, 1] * dx + R[1, 1] * dy
+    ix, iy = sx / spacing - 0.5, sy / spacing - 0.5
+    if periodic[0]:
+        ix = np.mod(ix, nx)
+    if periodic[1]:
+        iy = np.mod(iy, ny)
+    mode = "grid-wrap" if all(periodic) else "constant"
+    return ndimage.map_coordinates(a, [ix, iy], order=order, mode=mode, cval=0.0)
+
+
 def move_region(phi: np.ndarray, mask: np.ndarray, spacing: float, periodic, cells=None,
-                rotation: np.ndarray | None = None, old_centre=None, new_centre=None) -> np.ndarray:
+                rotation: np.ndarray | None = None, old_centre=None, new_centre=None, U: np.ndarray | None = None):
     """φ with the part under ``mask`` moved rigidly: by whole ``cells`` (a pair of ints) or,
     with ``rotation`` (2×2) about ``old_centre`` → ``new_centre`` [grid length], by the map
-    x ↦ new_centre + R (x − old_centre), resampled bilinearly. Returns the new φ."""
+    x ↦ new_centre + R (x − old_centre), resampled bilinearly. Returns the new φ, or
+    (φ, U) when ``U`` is given: U moves with the body on the moved support (the solid's
+    temperature or composition travels with it), elsewhere it is kept."""
+    args = (spacing, periodic, cells, rotation, old_centre, new_centre)
     psi = 0.5 * (phi + 1.0)
     part = np.where(mask, psi, 0.0)
-    rest = psi - part
-    if rotation is None:
-        moved = _shift(part, cells, periodic)
-    else:
-        nx, ny = phi.shape
-        X, Y = np.meshgrid((np.arange(nx) + 0.5) * spacing, (np.arange(ny) + 0.5) * spacing, indexing="ij")
-        L = np.array([nx, ny]) * spacing
-        dx = X - new_centre[0]
-        dy = Y - new_centre[1]
-        if periodic[0]:
-            dx -= L[0] * np.round(dx / L[0])
-        if periodic[1]:
-            dy -= L[1] * np.round(dy / L[1])
-        R = np.asarray(rotation)
-        sx = old_centre[0] + R[0, 0] * dx + R[1, 0] * dy  # Rᵀ (x − new centre) + old centre
-        sy = old_centre[1] + R[0, 1] * dx + R[1, 1] * dy
-        ix, iy = sx / spacing - 0.5, sy / spacing - 0.5
-        if periodic[0]:
-            ix = np.mod(ix, nx)
-        if periodic[1]:
-            iy = np.mod(iy, ny)
-        mode = "grid-wrap" if all(periodic) else "constant"
-        moved = ndimage.map_coordinates(part, [ix, iy], order=1, mode=mode, cval=0.0)
-    return 2.0 * np.clip(rest + moved, 0.0, 1.0) - 1.0
+    new_phi = 2.0 * np.clip(psi - part + _moved(part, *args), 0.0, 1.0) - 1.0
+    if U is None:
+        return new_phi
+    on = _moved(mask.astype(float), *args, order=0) > 0.5
+    moved_U = _moved(np.where(mask, U, 0.0), *args)
+    if rotation is not None:  # bilinear weights at the edge of the support mix in the zeros outside
+        w = _moved(mask.astype(float), *args)
+        moved_U = np.where(w > 1e-12, moved_U / np.maximum(w, 1e-12), 0.0)
+    return new_phi, np.where(on, moved_U, U)

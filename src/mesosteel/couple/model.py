@@ -202,16 +202,18 @@ class SolidificationFlow(Model):
         return bool(self.transfer.periodic[0]), bool(self.transfer.periodic[1])
 
     def _move_bodies_on_grid(self) -> None:
-        """Move each body's φ on the grid once it has moved a cell since φ was written."""
+        """Move each body's φ (and U on its support) on the grid once it has moved half a
+        cell since φ was written."""
         bodies = self.sph.bodies
         if not bodies.n:
             return
         g = self.pf.grid
         dx = g.spacing
         phi = g.interior(self.pf.fields["phi"])
+        U = g.interior(self.pf.fields["U"])
         labels, _n, _att = floating.solid_regions(phi, self.case.coupling.freeze_phi, self._periodic())
         sph = self.sph
-        new_phi = phi.copy()
+        new_phi, new_U = phi.copy(), U.copy()
         moved = False
         for b in range(bodies.n):
             mem = bodies.members(b)
@@ -233,19 +235,22 @@ class SolidificationFlow(Model):
                 if not cells.any():
                     continue
                 mask = floating.support(labels, region, reach)
-                new_phi = floating.move_region(new_phi, mask, dx, self._periodic(), cells=tuple(cells))
+                new_phi, new_U = floating.move_region(new_phi, mask, dx, self._periodic(), cells=tuple(cells), U=new_U)
                 self.grid_X[b, :2] += cells * dx
             else:
                 mask = floating.support(labels, region, reach)
-                new_phi = floating.move_region(new_phi, mask, dx, self._periodic(), rotation=R[:2, :2],
-                                               old_centre=self.grid_X[b, :2], new_centre=bodies.X[b, :2])
+                new_phi, new_U = floating.move_region(new_phi, mask, dx, self._periodic(), rotation=R[:2, :2],
+                                                      old_centre=self.grid_X[b, :2], new_centre=bodies.X[b, :2],
+                                                      U=new_U)
                 self.grid_X[b] = bodies.X[b]
                 self.grid_Q[b] = bodies.Q[b]
             moved = True
             self.n_grid_moves += 1
         if moved:
             phi[...] = new_phi
+            U[...] = new_U
             g.fill(self.pf.fields["phi"])
+            g.fill(self.pf.fields["U"], *self.pf._u_bc)
 
     def _new_body_pose(self, b: int) -> None:
         bodies = self.sph.bodies
