@@ -41,6 +41,46 @@ class FluidTable:
     pmin: np.ndarray
 
 
+@nb.njit(cache=True, inline="always")
+def _power(x, e):
+    """x**e, by repeated squaring when ``e`` is a whole number from 0 to 16 (Tait's γ = 7:
+    three products instead of a call to pow; round-off only)."""
+    if e >= 0.0 and e <= 16.0 and e == np.floor(e):
+        n = int(e)
+        r = 1.0
+        while n > 0:
+            if n & 1:
+                r *= x
+            x *= x
+            n >>= 1
+        return r
+    return x**e
+
+
+@nb.njit(cache=True, inline="always")
+def eos_point(rho, u, f, code, gamma, rho0, b, chi, cv, pmin, entropy):
+    """``(p, c, T, s)`` of one particle of fluid type ``f`` at density ``rho`` [kg/m^3]
+    and internal energy ``u`` [J/kg] (``s`` only with ``entropy``, else 0). One power per
+    Tait particle: (ρ/ρ₀)^γ = (ρ/ρ₀)^(γ−1) · ρ/ρ₀."""
+    g = gamma[f]
+    T = u / cv[f]
+    s = 0.0
+    if code[f] == 0:
+        ui = max(u, 0.0)
+        p = (g - 1.0) * rho * ui
+        c = np.sqrt(g * (g - 1.0) * ui)
+        if entropy:
+            s = cv[f] * np.log(p / rho**g) if p > 0.0 else -np.inf
+    else:
+        x = rho / rho0[f]
+        xg1 = _power(x, g - 1.0)
+        p = max(b[f] * (xg1 * x - 1.0) + chi[f], pmin[f])
+        c = np.sqrt(g * b[f] / rho0[f] * xg1)
+        if entropy:
+            s = cv[f] * np.log(T) if T > 0.0 else 0.0
+    return p, c, T, s
+
+
 @nb.njit(cache=True, parallel=True)
 def eos_kernel(rho, u, ftype, kind, code, gamma, rho0, b, chi, cv, pmin, p, c, T, s):
     """Fill pressure ``p`` [Pa], sound speed ``c`` [m/s], temperature ``T`` [K] and entropy
@@ -49,20 +89,7 @@ def eos_kernel(rho, u, ftype, kind, code, gamma, rho0, b, chi, cv, pmin, p, c, T
     for i in nb.prange(rho.shape[0]):
         if kind[i] == 2:
             continue
-        f = ftype[i]
-        g = gamma[f]
-        if code[f] == 0:
-            ui = max(u[i], 0.0)
-            p[i] = (g - 1.0) * rho[i] * ui
-            c[i] = np.sqrt(g * (g - 1.0) * ui)
-            T[i] = u[i] / cv[f]
-            s[i] = cv[f] * np.log(p[i] / rho[i] ** g) if p[i] > 0.0 else -np.inf
-        else:
-            x = rho[i] / rho0[f]
-            p[i] = max(b[f] * (x**g - 1.0) + chi[f], pmin[f])
-            c[i] = np.sqrt(g * b[f] / rho0[f] * x ** (g - 1.0))
-            T[i] = u[i] / cv[f]
-            s[i] = cv[f] * np.log(T[i]) if T[i] > 0.0 else 0.0
+        p[i], c[i], T[i], s[i] = eos_point(rho[i], u[i], ftype[i], code, gamma, rho0, b, chi, cv, pmin, True)
 
 
 def tait_density(pressure_Pa: np.ndarray, rho0: float, b: float, chi: float, gamma: float) -> np.ndarray:

@@ -33,6 +33,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .eos import eos_point
 from .kernels import kernel_dwdr, kernel_w
 from .neighbours import cell_runs, min_image, pair_separation
 
@@ -70,16 +71,22 @@ def _nchunks(n):
 
 
 @nb.njit(cache=True, parallel=True)
-def gather(order, vel, rho, p, c, T, mass, ftype, kind, svel, srho, sp_r2, sc, sT, smass, sftype, skind):
-    """Copy the particle arrays into slot order (slot ``s`` ← particle ``order[s]``) for
-    the cell pair loops; ``sp_r2`` = P/ρ² [m^2/s^2]."""
+def gather(order, vel, rho, u, mass, ftype, kind, code, gamma, rho0, b, chi, cv, pmin, pressure_forces,
+           p, c, T, svel, srho, sp_r2, sc, sT, smass, sftype, skind):
+    """The equation of state (:func:`~mesosteel.sph.eos.eos_point`, no entropy) into
+    ``p, c, T`` for every particle but the virtual ones, and the particle arrays copied
+    into slot order (slot ``s`` ← particle ``order[s]``) for the cell pair loops;
+    ``sp_r2`` = P/ρ² [m^2/s^2] (0 without ``pressure_forces``: the multiphase form takes
+    the pressure in its stress pass)."""
     for s in nb.prange(order.shape[0]):
         i = order[s]
+        if kind[i] != 2:
+            p[i], c[i], T[i], _ = eos_point(rho[i], u[i], ftype[i], code, gamma, rho0, b, chi, cv, pmin, False)
         svel[s, 0] = vel[i, 0]
         svel[s, 1] = vel[i, 1]
         svel[s, 2] = vel[i, 2]
         srho[s] = rho[i]
-        sp_r2[s] = p[i] / (rho[i] * rho[i])
+        sp_r2[s] = p[i] / (rho[i] * rho[i]) if pressure_forces else 0.0
         sc[s] = c[i]
         sT[s] = T[i]
         smass[s] = mass[i]
@@ -182,35 +189,129 @@ def xsph_velocity_cells(start, scell, ncell, spos, svel, smass, srho, skind, len
             svcont[s, 2] = oz
 
 
+# Columns of the pair buffer of :func:`rates`: acceleration (3), dU/dt, the continuity sum
+# (dρ/dt / ρ), XSPH correction (3), max |φ|.
+NBUF = 9
+# most chunks of the pair pass (fewer when the buffers would outgrow the particle arrays)
+MAX_PAIR_CHUNKS = 256
+
+
+@nb.njit(cache=True)
+def pair_plan(scell, start, ncell):
+    """Chunks of the pair-once pass of :func:`rates` over a
+    :class:`~mesosteel.sph.neighbours.CellList`: returns ``(bounds, ext, boff, kmin,
+    dmax)``.
+
+    A pair of slots whose cells are at most ``dmax`` apart in linear cell index ("near":
+    every pair of a closed box; pairs across a periodic boundary may be "far") is
+    evaluated once, by its lower slot, which adds the terms of the higher slot ``t`` to
+    the buffer rows of its own chunk. Chunk ``k`` holds slots ``bounds[k]:bounds[k+1]``;
+    its buffer covers slots ``bounds[k]:ext[k]`` (every slot a near pair can reach) at
+    rows ``boff[k]:boff[k+1]``; the buffers that cover slot ``t`` of chunk ``j`` are
+    those of chunks ``kmin[j]..j`` with ``ext[k] > t``. Far pairs are evaluated from both
+    sides, each side adding its own terms (the per-particle scheme).
+
+    The chunks depend on the cells only, not on the thread count, and the buffers are
+    summed in chunk order: the rates are the same bits for any number of threads. Up to
+    :data:`MAX_PAIR_CHUNKS` chunks, halved while the buffers would hold more than 1.5 N
+    rows."""
+    n = scell.shape[0]
+    ntot = start.shape[0] - 1
+    n1 = ncell[1]
+    n2 = ncell[2]
+    # linear-index offset of the (+1, +1, +1) neighbour cell (axes with one cell: 0)
+    dmax = (1 if ncell[0] > 1 else 0) * n1 * n2 + (1 if n1 > 1 else 0) * n2 + (1 if n2 > 1 else 0)
+    nchunk = min(n, MAX_PAIR_CHUNKS)
+    while True:
+        bounds = np.empty(nchunk + 1, np.int64)
+        ext = np.empty(nchunk, np.int64)
+        extra = 0
+        for k in range(nchunk):
+            lo, hi = _chunk(k, nchunk, n)
+            bounds[k] = lo
+            ext[k] = start[min(scell[hi - 1] + dmax + 1, ntot)]
+            extra += ext[k] - hi
+        bounds[nchunk] = n
+        if nchunk <= 1 or 2 * extra <= n:
+            break
+        nchunk //= 2
+    boff = np.zeros(nchunk + 1, np.int64)
+    kmin = np.empty(nchunk, np.int64)
+    k0 = 0
+    for k in range(nchunk):
+        boff[k + 1] = boff[k] + ext[k] - bounds[k]
+        while ext[k0] <= bounds[k]:  # ext is non-decreasing and ext[k] > bounds[k]
+            k0 += 1
+        kmin[k] = k0
+    return bounds, ext, boff, kmin, dmax
+
+
 # arcp, contract: reciprocals of loop invariants and fused multiply-adds (round-off only;
 # inf and NaN keep their meaning), ~10 % faster
 @nb.njit(cache=True, parallel=True, fastmath={"arcp", "contract"})
-def rates(order, start, scell, ncell, pos, vel, vcont, mass, rho, p_r2, c, T, ftype, kind, length, periodic, radius,
-          kcode, h, dim, alpha, beta, gravity, conductivity, lj_d, lj_r0, xsph_eps, wall_friction,
-          acc, dudt, drhodt, dvx, phimax):
+def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, vcont, mass, rho, p_r2, c, T, ftype,
+          kind, has_virtual, length, periodic, radius, kcode, h, dim, alpha, beta, gravity, conductivity, lj_d, lj_r0,
+          xsph_eps, wall_friction, buf, acc, dudt, drhodt, dvx, phimax):
     """Right-hand sides of the momentum, energy and continuity equations, the XSPH velocity
     correction and max |φ_ij| per particle (for the time step, Eq. 4.56), in one pass over
     the cells of a :class:`~mesosteel.sph.neighbours.CellList` (every pair closer than
     ``radius`` [m], the kernel support). ``vcont`` is the velocity used in the continuity
     equation (the XSPH velocity when XSPH is on, as §4.7 asks; else ``vel``).
 
+    Each pair is evaluated once for both particles (chunks and buffers of
+    :func:`pair_plan`: ``bounds, ext, boff, kmin, dmax``; ``buf`` has at least
+    ``boff[-1]`` rows of :data:`NBUF`), then the buffers are summed in a fixed order.
+    Which particle gets which term:
+
+    - fluid (0): every term, gravity, XSPH, Lennard-Jones from virtual neighbours;
+    - fixed (1): energy and continuity terms, no acceleration or XSPH;
+    - rigid (3): as fixed, plus the acceleration from its fluid neighbours only (no
+      gravity, no XSPH, none from other fixed or rigid particles);
+    - virtual (2): nothing (its fluid neighbours get the repulsion, Eq. 4.58, and with
+      ``wall_friction`` its zero velocity in their XSPH sum).
+
     Inputs in slot order (``pos`` = ``CellList.spos``, the others from :func:`gather`;
-    ``p_r2`` = P/ρ²); outputs ``acc, dudt, drhodt, dvx, phimax`` in particle order."""
-    n = pos.shape[0]
+    ``p_r2`` = P/ρ²; ``has_virtual``: any kind-2 particle); outputs
+    ``acc, dudt, drhodt, dvx, phimax`` in particle order."""
     eta2 = 0.01 * h * h
     r2max = radius * radius
     # scalars, not array reads, inside the pair loop
     lx, ly, lz = length[0], length[1], length[2]
     px, py, pz = periodic[0], periodic[1], periodic[2]
     wrap = px or py or pz
-    nchunk = _nchunks(n)
+    xsph = xsph_eps > 0.0
+    friction = wall_friction and xsph
+    nchunk = ext.shape[0]
     for k in nb.prange(nchunk):
+        lo = bounds[k]
+        b0 = boff[k] - lo  # buffer row of slot t: b0 + t
+        for row in range(boff[k], boff[k + 1]):
+            for col in range(NBUF):
+                buf[row, col] = 0.0
         runs = np.empty((27, 2), np.uint64)  # unsigned slots: no negative-index wraparound in the loads
         prev = -1
         nr = 0
-        lo, hi = _chunk(k, nchunk, n)
-        for s in range(lo, hi):
+        for s in range(lo, bounds[k + 1]):
+            ks = kind[s]
+            if ks == 2:
+                continue
             us = np.uint64(s)
+            cs = scell[s]
+            if cs != prev:
+                prev = cs
+                nr = cell_runs(cs, ncell, periodic, start, runs)
+            xi = pos[s, 0]
+            yi = pos[s, 1]
+            zi = pos[s, 2]
+            vxi = vel[s, 0]
+            vyi = vel[s, 1]
+            vzi = vel[s, 2]
+            pi_r2 = p_r2[s]
+            rhoi = rho[s]
+            ci = c[s]
+            Ti = T[s]
+            mi = mass[s]
+            ki = conductivity[ftype[s]]
             ax = 0.0
             ay = 0.0
             az = 0.0
@@ -220,106 +321,160 @@ def rates(order, start, scell, ncell, pos, vel, vcont, mass, rho, p_r2, c, T, ft
             xy = 0.0
             xz = 0.0
             pm = 0.0
-            ks = kind[s]
-            if ks != 2:
-                if scell[s] != prev:
-                    prev = scell[s]
-                    nr = cell_runs(prev, ncell, periodic, start, runs)
-                xi = pos[s, 0]
-                yi = pos[s, 1]
-                zi = pos[s, 2]
-                pi_r2 = p_r2[s]
-                rhoi = rho[s]
-                ci = c[s]
-                Ti = T[s]
-                ki = conductivity[ftype[s]]
-                for q in range(nr):
-                    for t in range(runs[q, 0], runs[q, 1]):
-                        if t == us:
+            for q in range(nr):
+                r0 = runs[q, 0]
+                r1 = runs[q, 1]
+                allnear = scell[r1 - 1] - cs <= dmax and cs - scell[r0] <= dmax
+                # below s only virtual and far neighbours are left (the near ones did this pair)
+                tlo = r0 if (has_virtual or not allnear) else max(r0, us + np.uint64(1))
+                for t in range(tlo, r1):
+                    kt = kind[t]
+                    both = t > us
+                    if not allnear and both:
+                        both = abs(scell[t] - cs) <= dmax
+                    if t <= us:
+                        if t == us or (kt != 2 and (allnear or abs(scell[t] - cs) <= dmax)):
                             continue
-                        dx = xi - pos[t, 0]
-                        dy = yi - pos[t, 1]
-                        dz = zi - pos[t, 2]
-                        if wrap:  # one predictable test per pair in a closed box
-                            dx = min_image(dx, lx, px)
-                            dy = min_image(dy, ly, py)
-                            dz = min_image(dz, lz, pz)
-                        r2 = dx * dx + dy * dy + dz * dz
-                        if r2 >= r2max:
-                            continue
-                        r = np.sqrt(r2)
-                        if r == 0.0:
-                            continue
-                        if kind[t] == 2:
-                            if ks == 0 and r < lj_r0:
+                    dx = xi - pos[t, 0]
+                    dy = yi - pos[t, 1]
+                    dz = zi - pos[t, 2]
+                    if wrap:  # one predictable test per pair in a closed box
+                        dx = min_image(dx, lx, px)
+                        dy = min_image(dy, ly, py)
+                        dz = min_image(dz, lz, pz)
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 >= r2max:
+                        continue
+                    r = np.sqrt(r2)
+                    if r == 0.0:
+                        continue
+                    if kt == 2:  # virtual neighbour: its terms go to s only
+                        if ks == 0:
+                            if r < lj_r0:
                                 q2 = (lj_r0 * lj_r0) / r2
                                 q6 = q2 * q2 * q2
                                 f = lj_d * (q6 * q6 - q6) / r2
                                 ax += f * dx
                                 ay += f * dy
                                 az += f * dz
-                            if wall_friction and xsph_eps > 0.0:
+                            if friction:
                                 wij = kernel_w(kcode, r, h, dim)
-                                tx, ty, tz = _xsph_term(2, True, xsph_eps, wij, mass[s], rhoi, 0.0, 0.0,
-                                                        vel[s, 0], vel[s, 1], vel[s, 2], 0.0, 0.0, 0.0)
+                                tx, ty, tz = _xsph_term(2, True, xsph_eps, wij, mi, rhoi, 0.0, 0.0, vxi, vyi, vzi,
+                                                        0.0, 0.0, 0.0)
                                 xx += tx
                                 xy += ty
                                 xz += tz
-                            continue
-                        f = kernel_dwdr(kcode, r, h, dim) / r
-                        gx = f * dx
-                        gy = f * dy
-                        gz = f * dz
-                        vx = vel[s, 0] - vel[t, 0]
-                        vy = vel[s, 1] - vel[t, 1]
-                        vz = vel[s, 2] - vel[t, 2]
-                        vdotr = vx * dx + vy * dy + vz * dz
-                        irb = 2.0 / (rhoi + rho[t])  # 1/ρ̄_ij
-                        visc = 0.0
-                        if vdotr < 0.0:
-                            phi = h * vdotr / (r2 + eta2)
-                            cbar = 0.5 * (ci + c[t])
-                            visc = (-alpha * cbar * phi + beta * phi * phi) * irb
-                            if -phi > pm:
-                                pm = -phi
-                        mj = mass[t]
-                        term = pi_r2 + p_r2[t] + visc
-                        ax -= mj * term * gx
-                        ay -= mj * term * gy
-                        az -= mj * term * gz
-                        vdotg = vx * gx + vy * gy + vz * gz
-                        du += mj * (pi_r2 + 0.5 * visc) * vdotg
-                        dr += mj * irb * ((vcont[s, 0] - vcont[t, 0]) * gx + (vcont[s, 1] - vcont[t, 1]) * gy
-                                             + (vcont[s, 2] - vcont[t, 2]) * gz)
-                        if ki > 0.0:
-                            kj = conductivity[ftype[t]]
-                            if kj > 0.0:
-                                kij = 4.0 * ki * kj / (ki + kj)
-                                du += mj * kij * (Ti - T[t]) * (dx * gx + dy * gy + dz * gz) / (rhoi * rho[t] * (r2 + eta2))
-                        if xsph_eps > 0.0:
-                            wij = kernel_w(kcode, r, h, dim)
-                            fac = xsph_eps * mj * irb * wij
-                            xx -= fac * vx
-                            xy -= fac * vy
-                            xz -= fac * vz
-                if ks == 0:
-                    ax += gravity[0]
-                    ay += gravity[1]
-                    az += gravity[2]
-                else:
-                    ax = 0.0
-                    ay = 0.0
-                    az = 0.0
-                    xx = 0.0
-                    xy = 0.0
-                    xz = 0.0
-                dr *= rhoi
-            i = order[s]
+                        continue
+                    f = kernel_dwdr(kcode, r, h, dim) / r
+                    gx = f * dx
+                    gy = f * dy
+                    gz = f * dz
+                    vx = vxi - vel[t, 0]
+                    vy = vyi - vel[t, 1]
+                    vz = vzi - vel[t, 2]
+                    vdotr = vx * dx + vy * dy + vz * dz
+                    rhot = rho[t]
+                    irb = 2.0 / (rhoi + rhot)  # 1/ρ̄_ij
+                    visc = 0.0
+                    mphi = 0.0
+                    if vdotr < 0.0:
+                        phi = h * vdotr / (r2 + eta2)
+                        cbar = 0.5 * (ci + c[t])
+                        visc = (-alpha * cbar * phi + beta * phi * phi) * irb
+                        mphi = -phi
+                        if mphi > pm:
+                            pm = mphi
+                    pt_r2 = p_r2[t]
+                    term = pi_r2 + pt_r2 + visc
+                    vdotg = vx * gx + vy * gy + vz * gz
+                    dvc = (vcont[s, 0] - vcont[t, 0]) * gx + (vcont[s, 1] - vcont[t, 1]) * gy \
+                        + (vcont[s, 2] - vcont[t, 2]) * gz
+                    heat = 0.0
+                    if ki > 0.0:
+                        kj = conductivity[ftype[t]]
+                        if kj > 0.0:
+                            kij = 4.0 * ki * kj / (ki + kj)
+                            heat = kij * (Ti - T[t]) * (dx * gx + dy * gy + dz * gz) / (rhoi * rhot * (r2 + eta2))
+                    wf = xsph_eps * irb * kernel_w(kcode, r, h, dim) if xsph else 0.0
+                    mt = mass[t]
+                    if ks == 0 or (ks == 3 and kt == 0):
+                        ax -= mt * term * gx
+                        ay -= mt * term * gy
+                        az -= mt * term * gz
+                    du += mt * ((pi_r2 + 0.5 * visc) * vdotg + heat)
+                    dr += mt * irb * dvc
+                    if ks == 0 and xsph:
+                        xx -= mt * wf * vx
+                        xy -= mt * wf * vy
+                        xz -= mt * wf * vz
+                    if both:  # the terms of t: ∇_t W = −∇_s W, v_ts = −v_st
+                        rt = b0 + np.int64(t)
+                        if kt == 0 or (kt == 3 and ks == 0):
+                            buf[rt, 0] += mi * term * gx
+                            buf[rt, 1] += mi * term * gy
+                            buf[rt, 2] += mi * term * gz
+                        buf[rt, 3] += mi * ((pt_r2 + 0.5 * visc) * vdotg - heat)
+                        buf[rt, 4] += mi * irb * dvc
+                        if kt == 0 and xsph:
+                            buf[rt, 5] += mi * wf * vx
+                            buf[rt, 6] += mi * wf * vy
+                            buf[rt, 7] += mi * wf * vz
+                        if mphi > buf[rt, 8]:
+                            buf[rt, 8] = mphi
+            rs = b0 + s
+            buf[rs, 0] += ax
+            buf[rs, 1] += ay
+            buf[rs, 2] += az
+            buf[rs, 3] += du
+            buf[rs, 4] += dr
+            buf[rs, 5] += xx
+            buf[rs, 6] += xy
+            buf[rs, 7] += xz
+            if pm > buf[rs, 8]:
+                buf[rs, 8] = pm
+    # sum the buffers that cover each slot, in chunk order
+    for j in nb.prange(nchunk):
+        for t in range(bounds[j], bounds[j + 1]):
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            du = 0.0
+            dr = 0.0
+            xx = 0.0
+            xy = 0.0
+            xz = 0.0
+            pm = 0.0
+            for k in range(kmin[j], j + 1):
+                if t < ext[k]:
+                    row = boff[k] + t - bounds[k]
+                    ax += buf[row, 0]
+                    ay += buf[row, 1]
+                    az += buf[row, 2]
+                    du += buf[row, 3]
+                    dr += buf[row, 4]
+                    xx += buf[row, 5]
+                    xy += buf[row, 6]
+                    xz += buf[row, 7]
+                    pm = max(pm, buf[row, 8])
+            kt = kind[t]
+            if kt == 0:
+                ax += gravity[0]
+                ay += gravity[1]
+                az += gravity[2]
+            elif kt != 3:  # fixed and virtual
+                ax = 0.0
+                ay = 0.0
+                az = 0.0
+            if kt != 0:
+                xx = 0.0
+                xy = 0.0
+                xz = 0.0
+            i = order[t]
             acc[i, 0] = ax
             acc[i, 1] = ay
             acc[i, 2] = az
             dudt[i] = du
-            drhodt[i] = dr
+            drhodt[i] = dr * rho[t] if kt != 2 else 0.0
             dvx[i, 0] = xx
             dvx[i, 1] = xy
             dvx[i, 2] = xz

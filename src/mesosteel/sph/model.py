@@ -296,9 +296,12 @@ def _verlet_predict(vh, acc, uh, dudt, rh, drhodt, hdt, cont, vp, up, rp):
 
 
 @nb.njit(cache=True, parallel=True)
-def _verlet_kick(kind, vh, acc, uh, dudt, rh, drhodt, hdt, cont, vel, u, rho):
+def _verlet_kick(kind, vh, acc, uh, dudt, rh, drhodt, hdt, cont, vel, u, rho, ftype, code, gamma, rho0, b, chi, cv,
+                 pmin, p, c, T, s):
     """Second half kick with the rates at t_{n+1}: v (fluid particles; the others 0), U,
-    and ρ with continuity (with summation ``rho`` already holds the new density)."""
+    and ρ with continuity (with summation ``rho`` already holds the new density); then
+    the EOS at the final state (``p, c, T, s`` for output and the next time step; the
+    velocity cap that follows does not change them)."""
     for i in nb.prange(uh.shape[0]):
         moving = kind[i] == 0
         for a in range(3):
@@ -306,6 +309,8 @@ def _verlet_kick(kind, vh, acc, uh, dudt, rh, drhodt, hdt, cont, vel, u, rho):
         u[i] = uh[i] + hdt * dudt[i]
         if cont:
             rho[i] = rh[i] + hdt * drhodt[i]
+        if kind[i] != 2:
+            p[i], c[i], T[i], s[i] = eos.eos_point(rho[i], u[i], ftype[i], code, gamma, rho0, b, chi, cv, pmin, True)
 
 
 # ======================================================================================
@@ -518,7 +523,6 @@ class SPH(Model):
         self.dsdt = np.zeros(n)
         self.ds = np.zeros(n)
         self.multiphase = s.density == "number_density"
-        self.pzero = np.zeros(n)
         self.gradc = np.zeros((n, 3))
         st = case.surface_tension
         self.colour_type = -1
@@ -542,8 +546,10 @@ class SPH(Model):
         self.stopped = False
         self._nb_capacity = 0
         self._nl = None
+        self._has_virtual = bool((self.kind == VIRTUAL).any())
 
         self._evaluate(self.pos, self.vel, self.u, self.rho, summation=(s.density == "summation"))
+        self._eos()
         self.mass0 = float(self.mass[self.kind != VIRTUAL].sum())
         self.energy0 = self.energies()
 
@@ -600,6 +606,15 @@ class SPH(Model):
             self._slot_arrays = w
         return w
 
+    def _pair_buffer(self, rows: int) -> np.ndarray:
+        """The chunk buffers of the pair-once :func:`~.equations.rates` (at least ``rows``
+        rows), reused and grown by a quarter when too small."""
+        b = getattr(self, "_pair_rows", None)
+        if b is None or b.shape[0] < rows:
+            b = np.empty((rows + rows // 4 + 64, equations.NBUF))
+            self._pair_rows = b
+        return b
+
     def _verlet_work(self, n: int):
         """Work arrays of the Verlet step (half-step and predicted states), reused."""
         w = getattr(self, "_verlet_arrays", None)
@@ -609,9 +624,17 @@ class SPH(Model):
             self._verlet_arrays = w
         return w
 
+    def _eos(self):
+        """EOS at the current state: ``p, c, T`` and the entropy ``s`` (which the
+        evaluations leave out: it is output only)."""
+        f = self.fluids
+        eos.eos_kernel(self.rho, self.u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
+                       self.p, self.c, self.T, self.s)
+
     def _evaluate(self, pos, vel, u, rho, summation):
         """Cells, density (summation), EOS and rates at the given state; fills
-        ``self.rho`` (summation), ``p, c, T, s, acc, dudt, drhodt, dvx, phimax``.
+        ``self.rho`` (summation), ``p, c, T, acc, dudt, drhodt, dvx, phimax`` (not the
+        entropy ``s``: see :meth:`_eos`).
 
         The particles are sorted by cell (:func:`~.neighbours.cell_list`) and copied into
         slot order, so that the pair loops read neighbours from contiguous memory; the
@@ -628,22 +651,21 @@ class SPH(Model):
             equations.summation_density_cells(cl.order, cl.start, cl.scell, cl.ncell, cl.spos, self.mass, self.kind,
                                               cl.length, cl.periodic, cl.radius, kc, h, d, rho)
         f = self.fluids
-        eos.eos_kernel(rho, u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
-                       self.p, self.c, self.T, self.s)
         w = self._slots(pos.shape[0])
-        equations.gather(cl.order, vel, rho, self.pzero if self.multiphase else self.p, self.c, self.T, self.mass,
-                         self.ftype_eos, self.kind, w["vel"], w["rho"], w["p_r2"], w["c"], w["T"], w["mass"],
-                         w["ftype"], w["kind"])
+        equations.gather(cl.order, vel, rho, u, self.mass, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b,
+                         f.chi, f.cv, f.pmin, not self.multiphase, self.p, self.c, self.T, w["vel"], w["rho"],
+                         w["p_r2"], w["c"], w["T"], w["mass"], w["ftype"], w["kind"])
         vcont = w["vel"]
         if not summation and s.xsph_epsilon > 0.0:
             vcont = w["vcont"]
             equations.xsph_velocity_cells(cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], w["mass"], w["rho"],
                                           w["kind"], cl.length, cl.periodic, cl.radius, kc, h, d, s.xsph_epsilon,
                                           self.case.virtual.friction, vcont)
-        equations.rates(cl.order, cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], vcont, w["mass"], w["rho"],
-                        w["p_r2"], w["c"], w["T"], w["ftype"], w["kind"], cl.length, cl.periodic, cl.radius, kc, h, d,
-                        s.av_alpha, s.av_beta, self.gravity, f.conductivity, self.lj_d, self.lj_r0,
-                        s.xsph_epsilon, self.case.virtual.friction,
+        plan = equations.pair_plan(cl.scell, cl.start, cl.ncell)
+        equations.rates(*plan, cl.order, cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], vcont, w["mass"], w["rho"],
+                        w["p_r2"], w["c"], w["T"], w["ftype"], w["kind"], self._has_virtual, cl.length, cl.periodic,
+                        cl.radius, kc, h, d, s.av_alpha, s.av_beta, self.gravity, f.conductivity, self.lj_d,
+                        self.lj_r0, s.xsph_epsilon, self.case.virtual.friction, self._pair_buffer(int(plan[2][-1])),
                         self.acc, self.dudt, self.drhodt, self.dvx, self.phimax)
         if self.multiphase or self.viscous or self.entropy_on:
             nl = self._neighbour_list()
@@ -731,7 +753,10 @@ class SPH(Model):
             self.pos = new
             vel, u = np.empty_like(vh), np.empty_like(uh)
             rho = rp if summ else np.empty_like(rh)
-            _verlet_kick(self.kind, vh, self.acc, uh, self.dudt, rh, self.drhodt, hdt, not summ, vel, u, rho)
+            f = self.fluids
+            _verlet_kick(self.kind, vh, self.acc, uh, self.dudt, rh, self.drhodt, hdt, not summ, vel, u, rho,
+                         self.ftype_eos, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin, self.p, self.c, self.T,
+                         self.s)
             self.vel, self.u, self.rho = vel, u, rho
             if self.entropy_on:
                 self.ds += 0.5 * dt * (ds0 + self.dsdt)
@@ -753,11 +778,8 @@ class SPH(Model):
             rn = r0.copy() if summ else r0 + dt * self.drhodt
             self._evaluate(xn, vn, un, rn, summ)
             self.pos, self.vel, self.u, self.rho = xn, vn, un, rn
+            self._eos()  # at the final state (the verlet kick does it itself)
         self._cap(self.vel)
-        # EOS at the final state (pressure, sound speed, temperature for output and dt)
-        f = self.fluids
-        eos.eos_kernel(self.rho, self.u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
-                       self.p, self.c, self.T, self.s)
 
     def _cap(self, vel):
         """§4.3 step 7, after the boundary conditions (no-op without sph.max_speed_m_s)."""
