@@ -34,7 +34,7 @@ import numba as nb
 import numpy as np
 
 from .eos import eos_point
-from .kernels import kernel_dwdr, kernel_w
+from .kernels import kernel_dwdr, kernel_dwdr_over_r, kernel_w
 from .neighbours import cell_runs, min_image, pair_separation
 
 
@@ -80,15 +80,23 @@ def gather(order, vel, rho, u, mass, ftype, kind, code, gamma, rho0, b, chi, cv,
     the pressure in its stress pass)."""
     for s in nb.prange(order.shape[0]):
         i = order[s]
+        ri = rho[i]
         if kind[i] != 2:
-            p[i], c[i], T[i], _ = eos_point(rho[i], u[i], ftype[i], code, gamma, rho0, b, chi, cv, pmin, False)
+            pi, ci, Ti, _ = eos_point(ri, u[i], ftype[i], code, gamma, rho0, b, chi, cv, pmin, False)
+            p[i] = pi
+            c[i] = ci
+            T[i] = Ti
+        else:
+            pi = p[i]
+            ci = c[i]
+            Ti = T[i]
         svel[s, 0] = vel[i, 0]
         svel[s, 1] = vel[i, 1]
         svel[s, 2] = vel[i, 2]
-        srho[s] = rho[i]
-        sp_r2[s] = p[i] / (rho[i] * rho[i]) if pressure_forces else 0.0
-        sc[s] = c[i]
-        sT[s] = T[i]
+        srho[s] = ri
+        sp_r2[s] = pi / (ri * ri) if pressure_forces else 0.0
+        sc[s] = ci
+        sT[s] = Ti
         smass[s] = mass[i]
         sftype[s] = ftype[i]
         skind[s] = kind[i]
@@ -287,7 +295,8 @@ def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, v
         b0 = boff[k] - lo  # buffer row of slot t: b0 + t
         for row in range(boff[k], boff[k + 1]):
             for col in range(NBUF):
-                buf[row, col] = 0.0
+                if xsph or col < 5 or col == 8:  # the XSPH columns only with XSPH
+                    buf[row, col] = 0.0
         runs = np.empty((27, 2), np.uint64)  # unsigned slots: no negative-index wraparound in the loads
         prev = -1
         nr = 0
@@ -312,6 +321,10 @@ def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, v
             Ti = T[s]
             mi = mass[s]
             ki = conductivity[ftype[s]]
+            # a non-fluid particle at rest (velocity and continuity velocity 0): its pairs
+            # with other such particles add exactly zero but for heat conduction
+            still = ks != 0 and vxi == 0.0 and vyi == 0.0 and vzi == 0.0 and vcont[s, 0] == 0.0 \
+                and vcont[s, 1] == 0.0 and vcont[s, 2] == 0.0
             ax = 0.0
             ay = 0.0
             az = 0.0
@@ -348,6 +361,10 @@ def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, v
                     r = np.sqrt(r2)
                     if r == 0.0:
                         continue
+                    if still and kt != 0 and (ki == 0.0 or conductivity[ftype[t]] == 0.0) \
+                            and vel[t, 0] == 0.0 and vel[t, 1] == 0.0 and vel[t, 2] == 0.0 \
+                            and vcont[t, 0] == 0.0 and vcont[t, 1] == 0.0 and vcont[t, 2] == 0.0:
+                        continue  # two resting walls (any kind but fluid; virtual ones add nothing)
                     if kt == 2:  # virtual neighbour: its terms go to s only
                         if ks == 0:
                             if r < lj_r0:
@@ -365,7 +382,7 @@ def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, v
                                 xy += ty
                                 xz += tz
                         continue
-                    f = kernel_dwdr(kcode, r, h, dim) / r
+                    f = kernel_dwdr_over_r(kcode, r, h, dim)
                     gx = f * dx
                     gy = f * dy
                     gz = f * dz
@@ -427,9 +444,10 @@ def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, v
             buf[rs, 2] += az
             buf[rs, 3] += du
             buf[rs, 4] += dr
-            buf[rs, 5] += xx
-            buf[rs, 6] += xy
-            buf[rs, 7] += xz
+            if xsph:
+                buf[rs, 5] += xx
+                buf[rs, 6] += xy
+                buf[rs, 7] += xz
             if pm > buf[rs, 8]:
                 buf[rs, 8] = pm
     # sum the buffers that cover each slot, in chunk order
@@ -452,9 +470,10 @@ def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, v
                     az += buf[row, 2]
                     du += buf[row, 3]
                     dr += buf[row, 4]
-                    xx += buf[row, 5]
-                    xy += buf[row, 6]
-                    xz += buf[row, 7]
+                    if xsph:
+                        xx += buf[row, 5]
+                        xy += buf[row, 6]
+                        xz += buf[row, 7]
                     pm = max(pm, buf[row, 8])
             kt = kind[t]
             if kt == 0:

@@ -215,6 +215,28 @@ def kernel_dwdr(code, r, h, dim):
     return wendland_dwdr(r, h, dim)
 
 
+@nb.njit(cache=True, inline="always")
+def kernel_dwdr_over_r(code, r, h, dim):
+    """(dW/dr)/r [1/m^(dim+2)], the factor of the gradient ∇W = (dW/dr/r) r_ij, for r > 0.
+    Lucy and Wendland C2 have dW/dr ∝ r: their quotient is a polynomial (no division per
+    pair); the other kernels divide."""
+    if code == 0:
+        q = r * (1.0 / h)
+        if q >= 1.0:
+            return 0.0
+        a = 1.0 - q
+        return (-12.0 * _lucy_alpha(h, dim) / (h * h)) * a * a
+    if code == 3:
+        s = r * (0.5 / h)
+        if s >= 1.0:
+            return 0.0
+        a = 1.0 - s
+        if dim == 1:
+            return (_wendland_alpha(h, dim) / (h * h)) * (-3.0 * a * a)
+        return (_wendland_alpha(h, dim) / (h * h)) * (-5.0 * a * a * a)
+    return kernel_dwdr(code, r, h, dim) / r
+
+
 @dataclass(frozen=True)
 class Kernel:
     """A registered kernel: Numba ``w(r, h, dim)``, ``dwdr(r, h, dim)``, its integer
