@@ -534,8 +534,12 @@ def time_step_limits(h, c, phimax, acc, rho, ftype, kind, cv, conductivity, alph
     ``h/(c + 0.6(αc + β max φ))`` and force ``sqrt(h/|f|)`` over moving fluid particles,
     and heat conduction ``ρ c_v h² / K`` over all conducting particles [s]. ``inf`` when
     a limit does not apply."""
-    dt1 = np.inf
-    dt2 = np.inf
+    # h/den and sqrt(h/|f|) decrease with den and |f|², and correctly rounded division and
+    # square roots keep that order: the minima are those of the largest den and |f|²
+    # (the same bits as taking the minimum particle by particle, without a square root
+    # or division per particle)
+    den_max = 0.0
+    a2_max = 0.0
     dt3 = np.inf
     for i in range(c.shape[0]):
         if kind[i] == 2:
@@ -547,11 +551,13 @@ def time_step_limits(h, c, phimax, acc, rho, ftype, kind, cv, conductivity, alph
         if kind[i] != 0:
             continue
         den = c[i] + 0.6 * (alpha * c[i] + beta * phimax[i])
-        if den > 0.0:
-            dt1 = min(dt1, h / den)
-        a = np.sqrt(acc[i, 0] ** 2 + acc[i, 1] ** 2 + acc[i, 2] ** 2)
-        if a > 0.0:
-            dt2 = min(dt2, np.sqrt(h / a))
+        if den > den_max:  # (a NaN is skipped, as before)
+            den_max = den
+        a2 = acc[i, 0] ** 2 + acc[i, 1] ** 2 + acc[i, 2] ** 2
+        if a2 > a2_max:
+            a2_max = a2
+    dt1 = h / den_max if den_max > 0.0 else np.inf
+    dt2 = np.sqrt(h / np.sqrt(a2_max)) if a2_max > 0.0 else np.inf
     return dt1, dt2, dt3
 
 

@@ -662,11 +662,18 @@ class SPH(Model):
                                           w["kind"], cl.length, cl.periodic, cl.radius, kc, h, d, s.xsph_epsilon,
                                           self.case.virtual.friction, vcont)
         plan = equations.pair_plan(cl.scell, cl.start, cl.ncell)
-        equations.rates(*plan, cl.order, cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], vcont, w["mass"], w["rho"],
-                        w["p_r2"], w["c"], w["T"], w["ftype"], w["kind"], self._has_virtual, cl.length, cl.periodic,
-                        cl.radius, kc, h, d, s.av_alpha, s.av_beta, self.gravity, f.conductivity, self.lj_d,
-                        self.lj_r0, s.xsph_epsilon, self.case.virtual.friction, self._pair_buffer(int(plan[2][-1])),
-                        self.acc, self.dudt, self.drhodt, self.dvx, self.phimax)
+        # the chunks go to the threads one at a time (their work differs); the result does
+        # not depend on which thread takes which
+        chunksize = nb.set_parallel_chunksize(1)
+        try:
+            equations.rates(*plan, cl.order, cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], vcont, w["mass"],
+                            w["rho"], w["p_r2"], w["c"], w["T"], w["ftype"], w["kind"], self._has_virtual, cl.length,
+                            cl.periodic, cl.radius, kc, h, d, s.av_alpha, s.av_beta, self.gravity, f.conductivity,
+                            self.lj_d, self.lj_r0, s.xsph_epsilon, self.case.virtual.friction,
+                            self._pair_buffer(int(plan[2][-1])), self.acc, self.dudt, self.drhodt, self.dvx,
+                            self.phimax)
+        finally:
+            nb.set_parallel_chunksize(chunksize)
         if self.multiphase or self.viscous or self.entropy_on:
             nl = self._neighbour_list()
         if self.multiphase:
@@ -735,7 +742,6 @@ class SPH(Model):
     def _step(self, dt):
         s = self.case.sph
         summ = s.density in ("summation", "number_density")
-        moving = (self.kind == FLUID)[:, None]
         if s.integrator == "verlet":
             n = self.pos.shape[0]
             w = self._verlet_work(n)
@@ -761,6 +767,7 @@ class SPH(Model):
             if self.entropy_on:
                 self.ds += 0.5 * dt * (ds0 + self.dsdt)
         else:
+            moving = (self.kind == FLUID)[:, None]
             x0, v0, u0, r0 = self.pos.copy(), self.vel.copy(), self.u.copy(), self.rho.copy()
             xh = x0 + 0.5 * dt * np.where(moving, v0 + self.dvx, 0.0)
             vh = v0 + 0.5 * dt * self.acc
