@@ -6,7 +6,8 @@ The hot path of a step (:func:`gather`, :func:`summation_density_cells`,
 (slot) order, with no stored neighbour list; the other passes (viscous stress, multiphase,
 entropy, and the list forms :func:`summation_density`, :func:`xsph_velocity`) read a
 compressed neighbour list (see :mod:`.neighbours`). Both visit the neighbours in the same
-order.
+order, except :func:`rates`, which evaluates each pair once for both particles and sums
+per-chunk buffers in a fixed order (:func:`pair_plan`).
 
 Particle kinds: 0 fluid, 1 fixed (takes part in every sum, does not move), 2 virtual
 (boundary particles: only Lennard-Jones repulsion, Eq. 4.58, and optionally XSPH friction).

@@ -638,7 +638,8 @@ class SPH(Model):
 
         The particles are sorted by cell (:func:`~.neighbours.cell_list`) and copied into
         slot order, so that the pair loops read neighbours from contiguous memory; the
-        rates come back in particle order. Sums run in the neighbour list's order."""
+        rates come back in particle order. The density sums run in the neighbour list's order;
+        the pair pass evaluates each pair once (see :func:`~.equations.pair_plan`)."""
         s = self.case.sph
         cl = cell_list(pos, self.support, self.lo, self.hi, self.periodic)
         self._cells_pos, self._nl = pos, None
