@@ -336,9 +336,12 @@ def _verlet_predict(vh, acc, uh, dudt, rh, drhodt, hdt, cont, vp, up, rp):
 
 
 @nb.njit(cache=True, parallel=True)
-def _verlet_kick(kind, vh, acc, uh, dudt, rh, drhodt, hdt, cont, vel, u, rho):
+def _verlet_kick(kind, vh, acc, uh, dudt, rh, drhodt, hdt, cont, vel, u, rho, ftype, code, gamma, rho0, b, chi, cv,
+                 pmin, p, c, T, s):
     """Second half kick with the rates at t_{n+1}: v (fluid particles; the others 0), U,
-    and ρ with continuity (with summation ``rho`` already holds the new density)."""
+    and ρ with continuity (with summation ``rho`` already holds the new density); then
+    the EOS at the final state (``p, c, T, s`` for output and the next time step; the
+    velocity cap that follows does not change them)."""
     for i in nb.prange(uh.shape[0]):
         moving = kind[i] == 0
         for a in range(3):
@@ -346,6 +349,8 @@ def _verlet_kick(kind, vh, acc, uh, dudt, rh, drhodt, hdt, cont, vel, u, rho):
         u[i] = uh[i] + hdt * dudt[i]
         if cont:
             rho[i] = rh[i] + hdt * drhodt[i]
+        if kind[i] != 2:
+            p[i], c[i], T[i], s[i] = eos.eos_point(rho[i], u[i], ftype[i], code, gamma, rho0, b, chi, cv, pmin, True)
 
 
 # ======================================================================================
@@ -570,7 +575,6 @@ class SPH(Model):
         self.dsdt = np.zeros(n)
         self.ds = np.zeros(n)
         self.multiphase = s.density == "number_density"
-        self.pzero = np.zeros(n)
         self.gradc = np.zeros((n, 3))
         st = case.surface_tension
         self.colour_type = -1
@@ -594,8 +598,10 @@ class SPH(Model):
         self.stopped = False
         self._nb_capacity = 0
         self._nl = None
+        self._has_virtual = bool((self.kind == VIRTUAL).any())
 
         self._evaluate(self.pos, self.vel, self.u, self.rho, summation=(s.density == "summation"))
+        self._eos()
         if self.bodies.n:
             self.bodies.loads(self.pos, self.vel, self.mass, self.acc, self.kind)
         self.body_series: list[list[float]] = []
@@ -688,6 +694,15 @@ class SPH(Model):
             self._slot_arrays = w
         return w
 
+    def _pair_buffer(self, rows: int) -> np.ndarray:
+        """The chunk buffers of the pair-once :func:`~.equations.rates` (at least ``rows``
+        rows), reused and grown by a quarter when too small."""
+        b = getattr(self, "_pair_rows", None)
+        if b is None or b.shape[0] < rows:
+            b = np.empty((rows + rows // 4 + 64, equations.NBUF))
+            self._pair_rows = b
+        return b
+
     def _verlet_work(self, n: int):
         """Work arrays of the Verlet step (half-step and predicted states), reused."""
         w = getattr(self, "_verlet_arrays", None)
@@ -697,13 +712,22 @@ class SPH(Model):
             self._verlet_arrays = w
         return w
 
+    def _eos(self):
+        """EOS at the current state: ``p, c, T`` and the entropy ``s`` (which the
+        evaluations leave out: it is output only)."""
+        f = self.fluids
+        eos.eos_kernel(self.rho, self.u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
+                       self.p, self.c, self.T, self.s)
+
     def _evaluate(self, pos, vel, u, rho, summation):
         """Cells, density (summation), EOS and rates at the given state; fills
-        ``self.rho`` (summation), ``p, c, T, s, acc, dudt, drhodt, dvx, phimax``.
+        ``self.rho`` (summation), ``p, c, T, acc, dudt, drhodt, dvx, phimax`` (not the
+        entropy ``s``: see :meth:`_eos`).
 
         The particles are sorted by cell (:func:`~.neighbours.cell_list`) and copied into
         slot order, so that the pair loops read neighbours from contiguous memory; the
-        rates come back in particle order. Sums run in the neighbour list's order."""
+        rates come back in particle order. The density sums run in the neighbour list's order;
+        the pair pass evaluates each pair once (see :func:`~.equations.pair_plan`)."""
         s = self.case.sph
         cl = cell_list(pos, self.support, self.lo, self.hi, self.periodic)
         self._cells_pos, self._nl = pos, None
@@ -716,23 +740,29 @@ class SPH(Model):
             equations.summation_density_cells(cl.order, cl.start, cl.scell, cl.ncell, cl.spos, self.mass, self.kind,
                                               cl.length, cl.periodic, cl.radius, kc, h, d, rho)
         f = self.fluids
-        eos.eos_kernel(rho, u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
-                       self.p, self.c, self.T, self.s)
         w = self._slots(pos.shape[0])
-        equations.gather(cl.order, vel, rho, self.pzero if self.multiphase else self.p, self.c, self.T, self.mass,
-                         self.ftype_eos, self.kind, w["vel"], w["rho"], w["p_r2"], w["c"], w["T"], w["mass"],
-                         w["ftype"], w["kind"])
+        equations.gather(cl.order, vel, rho, u, self.mass, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b,
+                         f.chi, f.cv, f.pmin, not self.multiphase, self.p, self.c, self.T, w["vel"], w["rho"],
+                         w["p_r2"], w["c"], w["T"], w["mass"], w["ftype"], w["kind"])
         vcont = w["vel"]
         if not summation and s.xsph_epsilon > 0.0:
             vcont = w["vcont"]
             equations.xsph_velocity_cells(cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], w["mass"], w["rho"],
                                           w["kind"], cl.length, cl.periodic, cl.radius, kc, h, d, s.xsph_epsilon,
                                           self.case.virtual.friction, vcont)
-        equations.rates(cl.order, cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], vcont, w["mass"], w["rho"],
-                        w["p_r2"], w["c"], w["T"], w["ftype"], w["kind"], cl.length, cl.periodic, cl.radius, kc, h, d,
-                        s.av_alpha, s.av_beta, self.gravity, f.conductivity, self.lj_d, self.lj_r0,
-                        s.xsph_epsilon, self.case.virtual.friction,
-                        self.acc, self.dudt, self.drhodt, self.dvx, self.phimax)
+        plan = equations.pair_plan(cl.scell, cl.start, cl.ncell)
+        # the chunks go to the threads one at a time (their work differs); the result does
+        # not depend on which thread takes which
+        chunksize = nb.set_parallel_chunksize(1)
+        try:
+            equations.rates(*plan, cl.order, cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], vcont, w["mass"],
+                            w["rho"], w["p_r2"], w["c"], w["T"], w["ftype"], w["kind"], self._has_virtual, cl.length,
+                            cl.periodic, cl.radius, kc, h, d, s.av_alpha, s.av_beta, self.gravity, f.conductivity,
+                            self.lj_d, self.lj_r0, s.xsph_epsilon, self.case.virtual.friction,
+                            self._pair_buffer(int(plan[2][-1])), self.acc, self.dudt, self.drhodt, self.dvx,
+                            self.phimax)
+        finally:
+            nb.set_parallel_chunksize(chunksize)
         if self.multiphase or self.viscous or self.entropy_on:
             nl = self._neighbour_list()
         if self.multiphase:
@@ -810,7 +840,6 @@ class SPH(Model):
     def _step(self, dt):
         s = self.case.sph
         summ = s.density in ("summation", "number_density")
-        moving = (self.kind == FLUID)[:, None]
         if s.integrator == "verlet":
             n = self.pos.shape[0]
             w = self._verlet_work(n)
@@ -833,13 +862,17 @@ class SPH(Model):
             rho = rp if summ else np.empty_like(rh)
             if bodies:
                 self.bodies.loads(new, vp, self.mass, self.acc, self.kind)
-            _verlet_kick(self.kind, vh, self.acc, uh, self.dudt, rh, self.drhodt, hdt, not summ, vel, u, rho)
+            f = self.fluids
+            _verlet_kick(self.kind, vh, self.acc, uh, self.dudt, rh, self.drhodt, hdt, not summ, vel, u, rho,
+                         self.ftype_eos, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin, self.p, self.c, self.T,
+                         self.s)
             if bodies:
                 self.bodies.kick(hdt, vel)
             self.vel, self.u, self.rho = vel, u, rho
             if self.entropy_on:
                 self.ds += 0.5 * dt * (ds0 + self.dsdt)
         else:
+            moving = (self.kind == FLUID)[:, None]
             x0, v0, u0, r0 = self.pos.copy(), self.vel.copy(), self.u.copy(), self.rho.copy()
             xh = x0 + 0.5 * dt * np.where(moving, v0 + self.dvx, 0.0)
             vh = v0 + 0.5 * dt * self.acc
@@ -857,11 +890,8 @@ class SPH(Model):
             rn = r0.copy() if summ else r0 + dt * self.drhodt
             self._evaluate(xn, vn, un, rn, summ)
             self.pos, self.vel, self.u, self.rho = xn, vn, un, rn
+            self._eos()  # at the final state (the verlet kick does it itself)
         self._cap(self.vel)
-        # EOS at the final state (pressure, sound speed, temperature for output and dt)
-        f = self.fluids
-        eos.eos_kernel(self.rho, self.u, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b, f.chi, f.cv, f.pmin,
-                       self.p, self.c, self.T, self.s)
 
     def _cap(self, vel):
         """§4.3 step 7, after the boundary conditions (no-op without sph.max_speed_m_s)."""
