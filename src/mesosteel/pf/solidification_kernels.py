@@ -133,6 +133,22 @@ def div_flux_field(p, out, inv_dx, W02, eps4, c0, s0, is3d):
                 out[i, j, k] = _div_flux(p, i, j, k, inv_dx, W02, eps4, c0, s0, is3d)
 
 
+@nb.njit(inline="always")
+def _phi_rhs(phi, i, j, k, u, h, inv_dx, W02, eps4, c0, s0, lam, is3d):
+    """([φ − λU(1 − φ²)](1 − φ²) + ∇·J, a(n)²) at cell (i, j, k); a(n) from the central
+    gradient in the crystal frame (τ(n) = τ0 a²)."""
+    p = phi[i, j, k]
+    gx = (phi[i + 1, j, k] - phi[i - 1, j, k]) * h
+    gy = (phi[i, j + 1, k] - phi[i, j - 1, k]) * h
+    gz = 0.0
+    if is3d:
+        gz = (phi[i, j, k + 1] - phi[i, j, k - 1]) * h
+    a = _aniso_a(c0 * gx + s0 * gy, -s0 * gx + c0 * gy, gz, eps4)
+    one_m = 1.0 - p * p
+    rhs = (p - lam * u * one_m) * one_m + _div_flux(phi, i, j, k, inv_dx, W02, eps4, c0, s0, is3d)
+    return rhs, a * a
+
+
 @nb.njit(parallel=True, cache=True)
 def solidification_step(phi, U, phi_out, U_out, inv_dx, tau0, W02, eps4, c0, s0, lam, D, dt, is3d,
                         i_lo, i_hi):
@@ -150,16 +166,8 @@ def solidification_step(phi, U, phi_out, U_out, inv_dx, tau0, W02, eps4, c0, s0,
             for k in range(1, nz + 1):
                 p = phi[i, j, k]
                 u = U[i, j, k]
-                # τ(n) from the central gradient, in the crystal frame
-                gx = (phi[i + 1, j, k] - phi[i - 1, j, k]) * h
-                gy = (phi[i, j + 1, k] - phi[i, j - 1, k]) * h
-                gz = 0.0
-                if is3d:
-                    gz = (phi[i, j, k + 1] - phi[i, j, k - 1]) * h
-                a = _aniso_a(c0 * gx + s0 * gy, -s0 * gx + c0 * gy, gz, eps4)
-                one_m = 1.0 - p * p
-                rhs = (p - lam * u * one_m) * one_m + _div_flux(phi, i, j, k, inv_dx, W02, eps4, c0, s0, is3d)
-                dphi = dt * rhs / (tau0 * a * a)
+                rhs, a2 = _phi_rhs(phi, i, j, k, u, h, inv_dx, W02, eps4, c0, s0, lam, is3d)
+                dphi = dt * rhs / (tau0 * a2)
                 lap = (U[i + 1, j, k] + U[i - 1, j, k]) + (U[i, j + 1, k] + U[i, j - 1, k]) - 4.0 * u
                 if is3d:
                     lap += (U[i, j, k + 1] + U[i, j, k - 1]) - 2.0 * u
@@ -255,17 +263,9 @@ def alloy_phi_step(phi, U, phi_out, inv_dx, tau0, W02, eps4, c0, s0, lam, k, dt,
     for i in prange(i_lo, i_hi):
         for j in range(1, ny + 1):
             for kk in range(1, nz + 1):
-                p = phi[i, j, kk]
                 u = U[i, j, kk]
-                gx = (phi[i + 1, j, kk] - phi[i - 1, j, kk]) * h
-                gy = (phi[i, j + 1, kk] - phi[i, j - 1, kk]) * h
-                gz = 0.0
-                if is3d:
-                    gz = (phi[i, j, kk + 1] - phi[i, j, kk - 1]) * h
-                a = _aniso_a(c0 * gx + s0 * gy, -s0 * gx + c0 * gy, gz, eps4)
-                one_m = 1.0 - p * p
-                rhs = (p - lam * u * one_m) * one_m + _div_flux(phi, i, j, kk, inv_dx, W02, eps4, c0, s0, is3d)
-                phi_out[i, j, kk] = p + dt * rhs / (tau0 * a * a * (1.0 + (1.0 - k) * u))
+                rhs, a2 = _phi_rhs(phi, i, j, kk, u, h, inv_dx, W02, eps4, c0, s0, lam, is3d)
+                phi_out[i, j, kk] = phi[i, j, kk] + dt * rhs / (tau0 * a2 * (1.0 + (1.0 - k) * u))
 
 
 @nb.njit(inline="always")
