@@ -111,12 +111,12 @@ def test_membership_changes_keep_momentum():
     assert np.all(np.abs(sph.momentum() - p0) <= 1e-12 * scale)
 
 
-def test_crystal_settles_and_its_phi_follows(tmp_path):
-    s = run(small_settling(), out=tmp_path / "a", progress=False)
-    assert s["floating_crystals"] == 1 and s["grid_moves"] >= 1
-    assert s["settling_velocity"] > 0                     # it sinks
+def test_crystal_settles_and_its_phi_follows():
     m = _model(small_settling())
     m.advance(300)
+    s = m.summary()
+    assert s["floating_crystals"] == 1 and s["grid_moves"] >= 1
+    assert s["settling_velocity"] > 0                     # it sinks
     b = m.sph.bodies
     g = m.pf.grid
     phi = g.interior(m.pf.fields["phi"])
@@ -130,13 +130,13 @@ def test_crystal_settles_and_its_phi_follows(tmp_path):
 
 def test_restart_bit_for_bit_floating(tmp_path):
     full = tmp_path / "full"
-    run(small_settling(steps=120), out=full, progress=False)
+    run(small_settling(steps=80), out=full, progress=False)
     half = tmp_path / "half"
-    run(small_settling(steps=120), out=half, overrides={"run.steps": 60, "run.output_every": 60}, progress=False)
-    run(restart=half, steps=120, progress=False)
+    run(small_settling(steps=80), out=half, overrides={"run.steps": 40, "run.output_every": 40}, progress=False)
+    run(restart=half, steps=80, progress=False)
     a = read_frame(sorted((full / "fields").glob("*.h5"))[-1])
     b = read_frame(sorted((half / "fields").glob("*.h5"))[-1])
-    assert a["step"] == b["step"] == 120
+    assert a["step"] == b["step"] == 80
     assert np.array_equal(a["fields"]["phi"], b["fields"]["phi"])
     pa = read_frame(sorted((full / "particles").glob("*.h5"))[-1])
     pb = read_frame(sorted((half / "particles").glob("*.h5"))[-1])

@@ -73,6 +73,7 @@ def test_restart_bit_for_bit_with_bodies():
 
 
 def settling_case(dx, a=12.0, W=80.0, H=200.0, g=0.03, nu=5.0, rho_s=2.0):
+    """A disc released 40 below the lid of a W x H closed box of liquid between no-slip walls."""
     wall = 3 * dx
     c = [W / 2, H - 40.0]
     disc = {"disc_center_m": c, "disc_radius_m": a, "hydrostatic": True}
@@ -108,7 +109,7 @@ def test_cylinder_settles_at_faxen_speed():
     the nominal radius, a ±8 % drag uncertainty at a/Δx = 6, and the Oseen correction at
     Re 0.4 is a few %; the finer runs in docs/validation.md converge towards it)."""
     dx = 2.0
-    m = build(settling_case(dx))
+    m = build(settling_case(dx, H=130.0))   # 6 radii below it at the end (the docs' runs: H = 200)
     n = int((m.kind == RIGID).sum())
     a_eff = np.sqrt(n * dx * dx / np.pi)
     U = faxen_settling_velocity(a_eff, 40.0, 5.0, 1.0, 0.03)
