@@ -153,6 +153,19 @@ def choose_dt(requested: float | None, limit: float, safety: float, key: str = "
     return requested
 
 
+def load_float_arrays(obj, arrays: dict, names) -> None:
+    """Set ``obj.<name>`` from checkpoint ``arrays`` for each of ``names`` (contiguous
+    float64), checking each shape against the current attribute; a mismatch is a CaseError
+    naming the array."""
+    from .errors import CaseError
+
+    for k in names:
+        a = np.asarray(arrays[k])
+        if a.shape != getattr(obj, k).shape:
+            raise CaseError(f"checkpoint array {k} has shape {a.shape}, expected {getattr(obj, k).shape}")
+        setattr(obj, k, np.ascontiguousarray(a, dtype=np.float64))
+
+
 def available_memory_bytes() -> int:
     """MemAvailable from /proc/meminfo (Linux), else physical memory."""
     try:

@@ -134,16 +134,23 @@ def div_flux_field(p, out, inv_dx, W02, eps4, c0, s0, is3d):
 
 
 @nb.njit(inline="always")
-def _phi_rhs(phi, i, j, k, u, h, inv_dx, W02, eps4, c0, s0, lam, is3d):
-    """([φ − λU(1 − φ²)](1 − φ²) + ∇·J, a(n)²) at cell (i, j, k); a(n) from the central
-    gradient in the crystal frame (τ(n) = τ0 a²)."""
-    p = phi[i, j, k]
+def _central_a(phi, i, j, k, h, eps4, c0, s0, is3d):
+    """The central gradient (gx, gy, gz) of φ at cell (i, j, k) (h = 1/(2Δx)) and a(n) for it
+    in the crystal frame."""
     gx = (phi[i + 1, j, k] - phi[i - 1, j, k]) * h
     gy = (phi[i, j + 1, k] - phi[i, j - 1, k]) * h
     gz = 0.0
     if is3d:
         gz = (phi[i, j, k + 1] - phi[i, j, k - 1]) * h
-    a = _aniso_a(c0 * gx + s0 * gy, -s0 * gx + c0 * gy, gz, eps4)
+    return gx, gy, gz, _aniso_a(c0 * gx + s0 * gy, -s0 * gx + c0 * gy, gz, eps4)
+
+
+@nb.njit(inline="always")
+def _phi_rhs(phi, i, j, k, u, h, inv_dx, W02, eps4, c0, s0, lam, is3d):
+    """([φ − λU(1 − φ²)](1 − φ²) + ∇·J, a(n)²) at cell (i, j, k); a(n) from the central
+    gradient in the crystal frame (τ(n) = τ0 a²)."""
+    p = phi[i, j, k]
+    _gx, _gy, _gz, a = _central_a(phi, i, j, k, h, eps4, c0, s0, is3d)
     one_m = 1.0 - p * p
     rhs = (p - lam * u * one_m) * one_m + _div_flux(phi, i, j, k, inv_dx, W02, eps4, c0, s0, is3d)
     return rhs, a * a
@@ -193,12 +200,7 @@ def diagnostics_planes(phi, U, inv_dx, W02, eps4, c0, s0, lam, is3d):
             for k in range(1, nz + 1):
                 p = phi[i, j, k]
                 u = U[i, j, k]
-                gx = (phi[i + 1, j, k] - phi[i - 1, j, k]) * h
-                gy = (phi[i, j + 1, k] - phi[i, j - 1, k]) * h
-                gz = 0.0
-                if is3d:
-                    gz = (phi[i, j, k + 1] - phi[i, j, k - 1]) * h
-                a = _aniso_a(c0 * gx + s0 * gy, -s0 * gx + c0 * gy, gz, eps4)
+                gx, gy, gz, a = _central_a(phi, i, j, k, h, eps4, c0, s0, is3d)
                 g2 = gx * gx + gy * gy + gz * gz
                 p2 = p * p
                 f = -0.5 * p2 + 0.25 * p2 * p2 + lam * u * p * (1.0 - 2.0 * p2 / 3.0 + p2 * p2 / 5.0)

@@ -40,7 +40,7 @@ from pydantic import Field, field_validator, model_validator
 
 from ..config import CaseBase, StrictModel
 from ..errors import CaseError
-from ..model import Model, ParticleFrame, check_memory, choose_dt, numba_threads
+from ..model import Model, ParticleFrame, check_memory, choose_dt, load_float_arrays, numba_threads
 from . import boundaries, eos, equations
 from .kernels import KERNELS
 from .neighbours import cell_list, neighbour_list
@@ -1059,11 +1059,7 @@ class SPH(Model):
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        for k in self._STATE:
-            a = np.asarray(arrays[k])
-            if a.shape != getattr(self, k).shape:
-                raise CaseError(f"checkpoint array {k} has shape {a.shape}, expected {getattr(self, k).shape}")
-            setattr(self, k, np.ascontiguousarray(a, dtype=np.float64))
+        load_float_arrays(self, arrays, self._STATE)
         self.series = [list(r) for r in np.asarray(arrays["series"])]
         if "bubble_series" in arrays:
             self.bubble_series = [list(r) for r in np.asarray(arrays["bubble_series"])]

@@ -39,7 +39,7 @@ from pydantic import Field, model_validator
 
 from ..config import CaseBase, StrictModel
 from ..errors import CaseError, ModelRangeError
-from ..model import Model, ParticleFrame, check_memory, choose_dt, numba_threads
+from ..model import Model, ParticleFrame, check_memory, choose_dt, load_float_arrays, numba_threads
 from . import vdw_kernels as vk
 from .kernels import KERNELS, kernel_w
 from .maxwell import critical_point, maxwell
@@ -499,11 +499,7 @@ class VdwSPH(Model):
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        for k in self._STATE:
-            a = np.asarray(arrays[k])
-            if a.shape != getattr(self, k).shape:
-                raise CaseError(f"checkpoint array {k} has shape {a.shape}, expected {getattr(self, k).shape}")
-            setattr(self, k, np.ascontiguousarray(a, dtype=np.float64))
+        load_float_arrays(self, arrays, self._STATE)
         self.ftype = np.ascontiguousarray(arrays["ftype"], dtype=np.int64)
         self.series = [list(r) for r in np.asarray(arrays["series"])]
         sc = np.asarray(arrays["scalars"])
