@@ -119,3 +119,35 @@ def test_cylinder_settles_at_faxen_speed():
     v = -(m.bodies.X[0, 1] - y0) / (m.time - t0)
     assert v == pytest.approx(U, rel=0.20)
     assert abs(m.bodies.X[0, 0] - 40.0) < 0.5      # falls straight down the middle
+
+
+def test_3d_sphere_exchanges_momentum_and_spins():
+    """3D: a rigid sphere in a periodic box of swirling liquid: liquid + body momentum to
+    round-off, and the liquid's torque spins the sphere about the swirl's vorticity axis."""
+    dx, L = 0.1, 1.2
+    m = build({
+        "model": "sph",
+        "sph": {"dimension": 3, "kernel": "wendland_c2", "h_m": 1.3 * dx, "density": "continuity",
+                "av_alpha": 0.05, "av_beta": 0.0},
+        "fluids": {"melt": {"eos": "tait", "rho0_kg_m3": 1.0, "c0_m_s": 10.0, "gamma": 7.0, "viscosity_Pa_s": 0.05}},
+        "domain": {"lo_m": [0.0] * 3, "hi_m": [L] * 3, "boundary": "periodic"},
+        "block": [{"fluid": "melt", "lo_m": [0.0] * 3, "hi_m": [L] * 3, "spacing_m": dx},
+                  {"kind": "rigid", "fluid": "melt", "lo_m": [0.0] * 3, "hi_m": [L] * 3, "spacing_m": dx,
+                   "disc": "inside", "disc_center_m": [0.6] * 3, "disc_radius_m": 0.3, "body_density_kg_m3": 2.0,
+                   "velocity_m_s": [0.1, 0.0, 0.0]}],
+    })
+    fl = m.kind == 0
+    x = m.pos[fl] - 0.6
+    m.vel[fl] = 0.3 * np.stack([-x[:, 1] + 0.5 * x[:, 2], x[:, 0], -0.5 * x[:, 0]], axis=1)  # a tilted swirl
+    m._evaluate(m.pos, m.vel, m.u, m.rho, False)
+    m.bodies.loads(m.pos, m.vel, m.mass, m.acc, m.kind)
+    p0 = m.momentum()
+    scale = float(np.abs(m.mass[fl, None] * m.vel[fl]).sum() + m.bodies.M[0] * 0.1)
+    m.advance(20)
+    assert np.all(np.abs(m.momentum() - p0) <= 1e-11 * scale)
+    # the swirl's vorticity is 0.3 (0, 1, 2): the sphere spins up about that tilted axis
+    w = m.bodies.W[0]
+    axis = np.array([0.0, 1.0, 2.0]) / np.sqrt(5.0)
+    assert np.linalg.norm(w) > 1e-3 and w @ axis / np.linalg.norm(w) > 0.99
+    Q = m.bodies.Q[0]
+    np.testing.assert_allclose(Q @ Q.T, np.eye(3), atol=1e-12)              # orientation stays a rotation
