@@ -59,14 +59,20 @@ def cells_of(pos: np.ndarray, spacing: float, shape) -> tuple[np.ndarray, np.nda
     return i, j
 
 
-def support(labels: np.ndarray, region: int, reach: int) -> np.ndarray:
+def nearest_solid(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For every cell, the label of the nearest solid cell and the distance to it [cells]."""
+    dist, inds = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    return labels[tuple(inds)], dist
+
+
+def support(labels: np.ndarray, region: int, reach: int, nearest=None) -> np.ndarray:
     """Cells whose nearest solid cell is in ``region`` and lies within ``reach`` cells: the
-    solid and the diffuse interface of that region, none of another's."""
+    solid and the diffuse interface of that region, none of another's. ``nearest``: the
+    result of :func:`nearest_solid` for these labels, if already computed."""
     if region <= 0:
         return np.zeros(labels.shape, bool)
-    dist, inds = ndimage.distance_transform_edt(labels == 0, return_indices=True)
-    nearest = labels[tuple(inds)]
-    return (nearest == region) & (dist <= reach)
+    near, dist = nearest if nearest is not None else nearest_solid(labels)
+    return (near == region) & (dist <= reach)
 
 
 def _shift(a: np.ndarray, s, periodic) -> np.ndarray:

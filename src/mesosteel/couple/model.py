@@ -215,6 +215,8 @@ class SolidificationFlow(Model):
         sph = self.sph
         new_phi, new_U = phi.copy(), U.copy()
         moved = False
+        reach = int(np.ceil(6.0 * self.pf.p.W0 / dx)) + 1
+        nearest = None  # nearest solid of every cell, computed once the first body moves
         for b in range(bodies.n):
             mem = bodies.members(b)
             if mem.size == 0:
@@ -229,16 +231,17 @@ class SolidificationFlow(Model):
             ang = float(np.arctan2(R[1, 0], R[0, 0]))
             rmax = float(np.sqrt((bodies.r0[mem, :2] ** 2).sum(1)).max()) + dx
             d = bodies._rel(bodies.X[b] - self.grid_X[b])[:2]
-            reach = int(np.ceil(6.0 * self.pf.p.W0 / dx)) + 1
-            if abs(ang) * rmax < 0.25 * dx:
-                cells = np.round(d / dx).astype(int)
-                if not cells.any():
-                    continue
-                mask = floating.support(labels, region, reach)
+            rotate = abs(ang) * rmax >= 0.25 * dx
+            cells = np.round(d / dx).astype(int)
+            if not rotate and not cells.any():
+                continue
+            if nearest is None:
+                nearest = floating.nearest_solid(labels)
+            mask = floating.support(labels, region, reach, nearest)
+            if not rotate:
                 new_phi, new_U = floating.move_region(new_phi, mask, dx, self._periodic(), cells=tuple(cells), U=new_U)
                 self.grid_X[b, :2] += cells * dx
             else:
-                mask = floating.support(labels, region, reach)
                 new_phi, new_U = floating.move_region(new_phi, mask, dx, self._periodic(), rotation=R[:2, :2],
                                                       old_centre=self.grid_X[b, :2], new_centre=bodies.X[b, :2],
                                                       U=new_U)

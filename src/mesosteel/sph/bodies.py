@@ -209,6 +209,20 @@ class RigidBodies:
         L = self.length
         return np.where(self.periodic, d - L * np.round(d / np.where(L > 0, L, 1.0)), d)
 
+    def _mass_properties(self, p: np.ndarray, m: np.ndarray, Q: np.ndarray):
+        """Mass M, centre X (unwrapped), body-frame offsets r0 = Qᵀ(x − X) and body-frame
+        inertia I0 = Σ m (|r0|² 1 − r0 r0ᵀ) of particles at ``p`` with masses ``m``
+        (2D: rotation about z only, the in-plane part kept out of the solve)."""
+        rel = self._rel(p - p[0])
+        M = float(m.sum())
+        com_rel = (m[:, None] * rel).sum(0) / M
+        r0 = (rel - com_rel) @ Q  # Qᵀ r, row-wise
+        I0 = np.einsum("i,ij,ik->jk", m, r0, r0)
+        I0 = np.trace(I0) * np.eye(3) - I0
+        if self.dim == 2:
+            I0[2, :2] = I0[:2, 2] = 0.0
+        return M, p[0] + com_rel, r0, I0
+
     def add(self, name: str, idx: np.ndarray, pos: np.ndarray, vol: np.ndarray, density_kg_m3: float,
             vel: np.ndarray | None = None, n_particles: int | None = None) -> int:
         """A new body from the particles ``idx`` (positions ``pos`` [m], cell volumes ``vol``
@@ -217,17 +231,7 @@ class RigidBodies:
         if self.bid.shape[0] < n:
             self.bid = np.concatenate([self.bid, np.full(n - self.bid.shape[0], -1, np.int64)])
             self.r0 = np.concatenate([self.r0, np.zeros((n - self.r0.shape[0], 3))])
-        p = pos[idx]
-        rel = self._rel(p - p[0])
-        m = density_kg_m3 * vol[idx]
-        M = float(m.sum())
-        com_rel = (m[:, None] * rel).sum(0) / M
-        X = p[0] + com_rel
-        r = rel - com_rel
-        I0 = np.einsum("i,ij,ik->jk", m, r, r)
-        I0 = np.trace(I0) * np.eye(3) - I0
-        if self.dim == 2:  # rotation about z only: keep the in-plane inertia out of the solve
-            I0[2, :2] = I0[:2, 2] = 0.0
+        M, X, r, I0 = self._mass_properties(pos[idx], density_kg_m3 * vol[idx], np.eye(3))
         b = self.n
         self.bid[idx] = b
         self.r0[idx] = r
@@ -255,23 +259,12 @@ class RigidBodies:
         orientation kept; the momentum is the old one plus ``momentum_change`` [kg m/s]
         (e.g. that of the liquid it absorbed), the angular velocity is kept. Returns the
         shift of the centre of mass [m]."""
-        old = self.members(b)
-        self.bid[old] = -1
-        p = pos[idx]
-        rel = self._rel(p - p[0])
-        m = density_kg_m3 * vol[idx]
-        M = float(m.sum())
-        X = p[0] + (m[:, None] * rel).sum(0) / M
+        self.bid[self.members(b)] = -1
+        M, X, r0, I0 = self._mass_properties(pos[idx], density_kg_m3 * vol[idx], self.Q[b])
         shift = self._rel(X - self.X[b])
         P = self.M[b] * (self.V[b] + np.cross(self.W[b], shift))
         if momentum_change is not None:
             P = P + momentum_change
-        r_world = self._rel(p - X)
-        r0 = r_world @ self.Q[b]  # Qᵀ r, row-wise
-        I0 = np.einsum("i,ij,ik->jk", m, r0, r0)
-        I0 = np.trace(I0) * np.eye(3) - I0
-        if self.dim == 2:
-            I0[2, :2] = I0[:2, 2] = 0.0
         self.bid[idx] = b
         self.r0[idx] = r0
         self.X[b] = self._wrap(X)
