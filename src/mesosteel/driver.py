@@ -211,12 +211,12 @@ class Run:
         frame = m.frame()  # collective: gathered on rank 0
         # a model may hand several frames (a grid and particles, for coupled models)
         frames = list(frame) if isinstance(frame, (list, tuple)) else [frame]
-        row = {"step": m.step, "time": m.time}
+        row = {"step": m.step, "time": float(m.time)}
         row.update({k: float(v) for k, v in m.diagnostics().items()})  # collective
         self.diag_rows = [r for r in self.diag_rows if r["step"] < m.step] + [row]
         self.kinds = self.kinds or self.comm.bcast([frame_kind(f) for f in frames] if self.root else None, root=0)
         rels = [f"{k}/{k}_{m.step:08d}.h5" for k in self.kinds]
-        self.entries = [e for e in self.entries if e[0] < m.step] + [[m.step, m.time, r] for r in rels]
+        self.entries = [e for e in self.entries if e[0] < m.step] + [[m.step, float(m.time), r] for r in rels]
         if not self.root:
             return
         for kind, rel, fr in zip(self.kinds, rels, frames):

@@ -160,7 +160,7 @@ def _grid_xml(f, rel: str, time: float) -> str:
     attrs = "\n".join(_attr_xml(f, n, rel, "Cell", shape) for n in names)
     return (
         f'      <Grid Name="step{int(f.attrs["step"])}" GridType="Uniform">\n'
-        f'        <Time Value="{time!r}"/>\n'
+        f'        <Time Value="{float(time)!r}"/>\n'
         f'        <Topology TopologyType="3DCoRectMesh" Dimensions="{ndims}"/>\n'
         '        <Geometry GeometryType="ORIGIN_DXDYDZ">\n'
         f'          <DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">{rev_or}</DataItem>\n'
@@ -177,7 +177,7 @@ def _particles_xml(f, rel: str, time: float) -> str:
     attrs = "\n".join(_attr_xml(f, k, rel, "Node", (n,)) for k in names)
     return (
         f'      <Grid Name="step{int(f.attrs["step"])}" GridType="Uniform">\n'
-        f'        <Time Value="{time!r}"/>\n'
+        f'        <Time Value="{float(time)!r}"/>\n'
         f'        <Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1"/>\n'
         '        <Geometry GeometryType="XYZ">\n'
         f'          <DataItem Dimensions="{n} 3" NumberType="Float" Precision="8" Format="HDF">{rel}:/positions</DataItem>\n'
