@@ -20,7 +20,6 @@ import csv
 import io as _io
 import json
 import logging
-import shutil
 import signal
 import threading
 import time as _time
@@ -31,6 +30,7 @@ import numpy as np
 from . import __version__
 from .config import CaseBase, apply_overrides, dump_case, load_case, read_toml
 from .errors import CaseError, CheckpointError, Interrupted, MesosteelError, ModelRangeError, OutputError
+from .io import rundir
 from .io.atomic import atomic_write_text
 from .io.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
 from .io.frames import frame_kind, write_frame, write_xdmf
@@ -59,16 +59,21 @@ def _prepare_out(out: Path, force: bool, comm) -> None:
 
 
 def _prepare_out_root(out: Path, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out}: is a file, not a folder; choose a folder for the run")
     if out.exists() and any(out.iterdir()):
         if not force:
             raise OutputError(
                 f"{out}: output directory exists and is not empty; use --force to replace it "
                 f"or --restart {out} to continue it"
             )
-        if not (out / "case.toml").exists():
-            raise OutputError(f"{out}: not a mesosteel run directory (no case.toml); refusing to delete it, choose another --out")
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
+        rundir.clear(out)  # only a marked run directory holding only run outputs
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        rundir.mark(out)
+    except OSError as exc:
+        raise OutputError(f"--out {out}: cannot create the run directory ({exc.strerror or exc}); "
+                          "choose a writable folder") from None
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
