@@ -227,6 +227,12 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # the machine refused (disk, permissions): one line, not a traceback
+        if args.debug:
+            raise
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"error: {exc.strerror or exc}{where}; free space or fix permissions and try again", file=sys.stderr)
+        return 5
 
 
 if __name__ == "__main__":

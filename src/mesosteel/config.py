@@ -23,17 +23,44 @@ from __future__ import annotations
 import os
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from .errors import CaseError
 
 
-class StrictModel(BaseModel):
-    """Base of every config section: unknown keys are errors, assignment is validated."""
+def _takes_bool(annotation) -> bool:
+    """Whether a field's annotation admits a boolean (bool, Any, a Literal of booleans)."""
+    if annotation is bool or annotation is Any:
+        return True
+    args = get_args(annotation)
+    if get_origin(annotation) is Literal:
+        return any(isinstance(a, bool) for a in args)
+    return any(_takes_bool(a) for a in args) if args and get_origin(annotation) is not list else False
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+def _is_number(annotation) -> bool:
+    if annotation in (int, float):
+        return True
+    return get_origin(annotation) is not list and any(_is_number(a) for a in get_args(annotation))
+
+
+class StrictModel(BaseModel):
+    """Base of every config section: unknown keys are errors, assignment is validated,
+    numbers are finite (``inf``/``nan`` are refused) and a boolean is not a number
+    (``steps = true`` is an error, not one step)."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_for_number(cls, value, info):
+        if isinstance(value, bool) and info.field_name in cls.model_fields:
+            ann = cls.model_fields[info.field_name].annotation
+            if _is_number(ann) and not _takes_bool(ann):
+                raise ValueError("a boolean (true/false) is not a number; write a number")
+        return value
 
 
 class RunConfig(StrictModel):
@@ -86,6 +113,9 @@ def resolve_case_path(case: str | os.PathLike) -> Path:
     p = Path(case)
     if p.is_file():
         return p
+    if p.is_dir():
+        raise CaseError(f"{case}: is a directory, not a case file; give a .toml file (to continue a run "
+                        f"in it: mesosteel run --restart {case})")
     for cand in (cases_dir() / p.name, cases_dir() / f"{p.name}.toml"):
         if cand.is_file():
             return cand
@@ -192,6 +222,8 @@ def read_toml(path: Path) -> dict:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise CaseError(f"{path}: not a text file (a case file is UTF-8 TOML); give the .toml case file") from None
     except OSError as exc:
         raise CaseError(f"{path}: cannot read case file: {exc.strerror}") from None
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import errno
 import io as _io
 import json
 import logging
@@ -29,7 +30,8 @@ import numpy as np
 
 from . import __version__
 from .config import CaseBase, apply_overrides, dump_case, load_case, read_toml
-from .errors import CaseError, CheckpointError, Interrupted, MesosteelError, ModelRangeError, OutputError
+from .errors import (CaseError, CheckpointError, Interrupted, MesosteelError, ModelRangeError, OutputError,
+                     WriteError)
 from .io import rundir
 from .io.atomic import atomic_write_text
 from .io.checkpoint import latest_checkpoint, read_checkpoint, write_checkpoint
@@ -282,6 +284,19 @@ class Run:
                 write_table(self.out / f"{name}.csv", cols)
         return s
 
+    def _write_failed(self, exc: OSError) -> WriteError:
+        """The error for an output the file system refused (disk full, quota, permissions);
+        records it in run.log and summary.json where they can still be written."""
+        why = exc.strerror or str(exc)
+        if exc.errno == errno.ENOSPC or "No space left" in str(exc):
+            why = "no space left on the device"
+        err = WriteError(f"step {self.model.step}: writing the outputs in {self.out} failed ({why}); what was written "
+                         f"is kept: free space (or fix the folder) and continue with `mesosteel run --restart {self.out}`")
+        log.error("%s", err)
+        with contextlib.suppress(Exception):  # the disk may refuse this too: the error still reaches the user
+            self.summary(f"failed: {err}")
+        return err
+
     # loop ----------------------------------------------------------------------------
     def loop(self, progress: bool, fresh: bool) -> dict:
         m, rc = self.model, self.case.run
@@ -289,12 +304,13 @@ class Run:
         out_every = rc.output_every
         ck_every = rc.checkpoint_every or 10 * out_every
         previews_every = rc.previews == "every"
-        if fresh:
-            self.output(previews=previews_every)
         flag: dict = {}
-        bar = _Progress(progress and self.root, total, m.step, self.case.name or m.case.model)
+        bar = _Progress(False, total, m.step, "")
         log.info("model %s, %d updates/step, dt = %.6g, steps %d -> %d", m.case.model, m.n_updates, m.dt, m.step, total)
         try:
+            if fresh:
+                self.output(previews=previews_every)
+            bar = _Progress(progress and self.root, total, m.step, self.case.name or m.case.model)
             with _signals(flag):
                 while m.step < total and not m.finished:
                     s = m.step
@@ -326,9 +342,15 @@ class Run:
             log.error("%s", err)
             self.finish(f"failed: {err}")
             raise ModelRangeError(err.field, err.index, err.step, err.what, err.value) from None
+        except OSError as exc:
+            bar.close()
+            raise self._write_failed(exc) from None
         finally:
             bar.close()
-        s = self.finish("completed")
+        try:
+            s = self.finish("completed")
+        except OSError as exc:
+            raise self._write_failed(exc) from None
         log.info("done: %d steps in %.2f s (%.3g updates/s); outputs in %s", m.step, s["wall_time_s"], s["updates_per_s"], self.out)
         return s
 

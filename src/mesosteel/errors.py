@@ -24,6 +24,13 @@ class OutputError(MesosteelError):
     exit_code = 2
 
 
+class WriteError(MesosteelError):
+    """The file system refused an output during the run (disk full, quota, permissions
+    changed). What was written is kept; the run continues with ``--restart``."""
+
+    exit_code = 5
+
+
 class CheckpointError(MesosteelError):
     """A checkpoint is missing, corrupt, or does not belong to this case."""
 

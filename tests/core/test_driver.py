@@ -84,6 +84,20 @@ def test_corrupt_checkpoint_is_reported(tmp_path, small_ch):
         mesosteel.run(restart=out, steps=60, progress=False)
 
 
+def test_checkpoint_metadata_is_covered_by_the_checksum(tmp_path, small_ch):
+    out = tmp_path / "run"
+    mesosteel.run(small_ch, out=out, steps=40, progress=False)
+    ck = sorted((out / "checkpoints").glob("*.h5"))[-1]
+    with h5py.File(ck, "r+") as f:
+        meta = json.loads(f.attrs["meta"])
+        t = repr(meta["time"])
+        digit = next(i for i in range(len(t) - 1, -1, -1) if t[i].isdigit() and t[i] != "9")
+        meta["time"] = float(t[:digit] + str(int(t[digit]) + 1) + t[digit + 1:])  # one digit changed
+        f.attrs["meta"] = json.dumps(meta)
+    with pytest.raises(CheckpointError, match="metadata .* fails its checksum"):
+        mesosteel.run(restart=out, steps=60, progress=False)
+
+
 def test_nan_stops_with_field_cell_step_and_keeps_checkpoint(tmp_path, small_ch):
     small_ch["initial"] = {"type": "constant", "value": 1e103}
     small_ch["run"].update(check_every=5)

@@ -33,6 +33,27 @@ def _umask() -> int:
     return mask
 
 
+@contextlib.contextmanager
+def atomic_h5(path: str | os.PathLike):
+    """Yield a new HDF5 file (h5py) built in memory; on success its bytes go to ``path``
+    through :func:`atomic_write`.
+
+    HDF5 never writes to the disk itself: a full disk or a quota then fails as a plain
+    ``OSError`` of one ``write`` (the library's own failed writes leave it in a state that
+    can crash the interpreter), and ``path`` keeps its old content.
+    """
+    import io
+
+    import h5py
+
+    buf = io.BytesIO()
+    with h5py.File(buf, "w") as f:
+        yield f
+    with atomic_write(path) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(buf.getbuffer())
+
+
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     with atomic_write(path) as tmp:
         tmp.write_text(text)

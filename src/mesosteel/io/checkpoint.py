@@ -1,5 +1,7 @@
 """Checkpoints: every state array of a model plus step, time, RNG state and run history,
-in one HDF5 file with a SHA-256 checksum of each array so corruption is detected."""
+in one HDF5 file with a SHA-256 checksum of each array and of the metadata, so corruption
+is detected. (A checkpoint written before the metadata had its checksum is read without
+that check.)"""
 from __future__ import annotations
 
 import hashlib
@@ -11,7 +13,7 @@ import h5py
 import numpy as np
 
 from ..errors import CheckpointError
-from .atomic import atomic_write
+from .atomic import atomic_h5
 
 _NAME = re.compile(r"ckpt_(\d{8})\.h5$")
 
@@ -29,14 +31,15 @@ def write_checkpoint(folder: Path, step: int, arrays: dict[str, np.ndarray], met
     """Write ``ckpt_<step>.h5`` atomically and remove all but the newest ``keep``."""
     folder = Path(folder)
     path = checkpoint_path(folder, step)
-    with atomic_write(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["meta"] = json.dumps(meta)
-            g = f.create_group("state")
-            for name, arr in arrays.items():
-                a = np.asarray(arr)
-                d = g.create_dataset(name, data=a)
-                d.attrs["sha256"] = _digest(a)
+    with atomic_h5(path) as f:
+        text = json.dumps(meta)
+        f.attrs["meta"] = text
+        f.attrs["meta_sha256"] = hashlib.sha256(text.encode()).hexdigest()
+        g = f.create_group("state")
+        for name, arr in arrays.items():
+            a = np.asarray(arr)
+            d = g.create_dataset(name, data=a)
+            d.attrs["sha256"] = _digest(a)
     for old in list_checkpoints(folder)[:-keep]:
         old.unlink(missing_ok=True)
     return path
@@ -54,7 +57,14 @@ def read_checkpoint(path: Path) -> tuple[dict[str, np.ndarray], dict]:
     path = Path(path)
     try:
         with h5py.File(path, "r") as f:
-            meta = json.loads(f.attrs["meta"])
+            text = f.attrs["meta"]
+            digest = f.attrs.get("meta_sha256")
+            if digest is not None and digest != hashlib.sha256(str(text).encode()).hexdigest():
+                raise CheckpointError(
+                    f"{path}: its metadata (step, time, dt, random state, history) fails its checksum "
+                    "(corrupt checkpoint); delete this file to restart from the previous checkpoint"
+                )
+            meta = json.loads(text)
             arrays = {}
             for name, d in f["state"].items():
                 a = d[()]

@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 
 from ..model import GridFrame, ParticleFrame
-from .atomic import atomic_write, atomic_write_text
+from .atomic import atomic_h5, atomic_write_text
 
 
 def frame_kind(frame) -> str:
@@ -21,36 +21,35 @@ def frame_kind(frame) -> str:
 
 def write_frame(path: Path, frame: GridFrame | ParticleFrame, step: int, time: float) -> None:
     """Write one output time atomically."""
-    with atomic_write(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["step"] = step
-            f.attrs["time"] = time
-            f.attrs["length_unit"] = frame.length_unit
-            if isinstance(frame, GridFrame):
-                f.attrs["kind"] = "fields"
-                f.attrs["spacing"] = np.asarray(frame.spacing, dtype=float)
-                origin = frame.origin or (0.0,) * len(frame.spacing)
-                f.attrs["origin"] = np.asarray(origin, dtype=float)
-                for name, arr in frame.fields.items():
-                    d = f.create_dataset(name, data=np.ascontiguousarray(np.asarray(arr).T))
-                    if name in frame.units:
-                        d.attrs["unit"] = frame.units[name]
-            else:
-                f.attrs["kind"] = "particles"
-                pos = np.asarray(frame.positions, dtype=float)
-                f.attrs["dim"] = pos.shape[1]
-                pos3 = np.zeros((pos.shape[0], 3))
-                pos3[:, : pos.shape[1]] = pos
-                f.create_dataset("positions", data=pos3)
-                for name, arr in frame.attributes.items():
-                    a = np.asarray(arr)
-                    if a.ndim == 2 and a.shape[1] < 3:
-                        a3 = np.zeros((a.shape[0], 3), dtype=a.dtype)
-                        a3[:, : a.shape[1]] = a
-                        a = a3
-                    d = f.create_dataset(name, data=a)
-                    if name in frame.units:
-                        d.attrs["unit"] = frame.units[name]
+    with atomic_h5(path) as f:
+        f.attrs["step"] = step
+        f.attrs["time"] = time
+        f.attrs["length_unit"] = frame.length_unit
+        if isinstance(frame, GridFrame):
+            f.attrs["kind"] = "fields"
+            f.attrs["spacing"] = np.asarray(frame.spacing, dtype=float)
+            origin = frame.origin or (0.0,) * len(frame.spacing)
+            f.attrs["origin"] = np.asarray(origin, dtype=float)
+            for name, arr in frame.fields.items():
+                d = f.create_dataset(name, data=np.ascontiguousarray(np.asarray(arr).T))
+                if name in frame.units:
+                    d.attrs["unit"] = frame.units[name]
+        else:
+            f.attrs["kind"] = "particles"
+            pos = np.asarray(frame.positions, dtype=float)
+            f.attrs["dim"] = pos.shape[1]
+            pos3 = np.zeros((pos.shape[0], 3))
+            pos3[:, : pos.shape[1]] = pos
+            f.create_dataset("positions", data=pos3)
+            for name, arr in frame.attributes.items():
+                a = np.asarray(arr)
+                if a.ndim == 2 and a.shape[1] < 3:
+                    a3 = np.zeros((a.shape[0], 3), dtype=a.dtype)
+                    a3[:, : a.shape[1]] = a
+                    a = a3
+                d = f.create_dataset(name, data=a)
+                if name in frame.units:
+                    d.attrs["unit"] = frame.units[name]
 
 
 def read_frame(path: Path) -> dict:
