@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import MesosteelError
+from .errors import CaseError, MesosteelError
 
 #: areas that add their own subcommands through ``register(subparsers)``
 _AREA_CLIS = ("mesosteel.thermo.cli", "mesosteel.sph.cli", "mesosteel.parallel.cli")
@@ -55,10 +55,22 @@ def _launch_ranks(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from .driver import run
+    from .driver import check_backend, restart_overrides, run
     from .parallel.comm import is_root
 
+    if args.restart and args.case:
+        raise CaseError(f"run {args.case} --restart {args.restart}: a restart continues DIR/case.toml; "
+                        "give either a CASE or --restart DIR, not both")
+    if args.ranks is not None and args.ranks < 1:
+        raise CaseError(f"--ranks {args.ranks}: the number of MPI ranks must be at least 1")
+    if args.restart:
+        restart_overrides(args.set)
     if args.ranks and args.ranks > 1:
+        from .config import load_case
+
+        # refused here, before mpiexec starts, when the case cannot run distributed
+        cfg = load_case(Path(args.restart) / "case.toml" if args.restart else (args.case or "default"), args.set)
+        check_backend(cfg, args.ranks)
         return _launch_ranks(args)
     s = run(args.case, out=args.out, overrides=args.set, steps=args.steps, restart=args.restart,
             force=args.force, progress=None if not args.no_progress else False, console_log=True)

@@ -355,16 +355,38 @@ class Run:
         return s
 
 
+def check_backend(cfg, ranks: int) -> None:
+    """A CaseError if the validated case cannot run on ``ranks`` MPI ranks with its
+    ``run.backend`` (checked before anything starts)."""
+    cls = get_model_class(cfg.model)
+    if ranks > 1 and not cls.distributed:
+        raise CaseError(f"model = {cfg.model!r} does not run distributed yet; run it on one rank (without mpiexec/--ranks)")
+    if cfg.run.backend == "cuda" and ranks > 1:
+        raise CaseError("run.backend = 'cuda' runs on one rank; remove mpiexec/--ranks or use backend = 'cpu'")
+
+
+#: case keys that a restart may change (the schedule, not the physics or the state's shape)
+RESTART_KEYS = ("run.steps", "run.output_every", "run.checkpoint_every", "run.check_every",
+                "run.keep_checkpoints", "run.previews", "run.backend", "sph.end_time_s")
+
+
+def restart_overrides(overrides) -> dict:
+    """The overrides of a restart, or a CaseError naming one that would change the physics."""
+    flat = dict(as_flat_overrides(overrides))
+    for key in flat:
+        if key not in RESTART_KEYS:
+            raise CaseError(f"--set {key}: a restart continues the same physics from its checkpoint; it may change "
+                            f"only {', '.join(RESTART_KEYS)}; start a new run (--out) to change {key}")
+    return flat
+
+
 def _build_model(cfg):
     """The model of a validated case on its backend (``run.backend``); a CaseError if it
     cannot run on this many ranks."""
-    cls = get_model_class(cfg.model)
     comm = get_comm()
-    if comm.size > 1 and not cls.distributed:
-        raise CaseError(f"model = {cfg.model!r} does not run distributed yet; run it on one rank (without mpiexec/--ranks)")
+    check_backend(cfg, comm.size)
+    cls = get_model_class(cfg.model)
     if cfg.run.backend == "cuda":
-        if comm.size > 1:
-            raise CaseError("run.backend = 'cuda' runs on one rank; remove mpiexec/--ranks or use backend = 'cpu'")
         try:
             from .gpu.dispatch import build_model
         except ModuleNotFoundError as exc:
@@ -374,7 +396,11 @@ def _build_model(cfg):
 
 
 def _restore(model: Model, arrays: dict, meta: dict) -> None:
-    model.load_state_arrays(arrays)
+    try:
+        model.load_state_arrays(arrays)
+    except (ValueError, KeyError, IndexError) as exc:
+        raise CheckpointError(f"the checkpoint does not fit this case ({exc}); restart with the case it was "
+                              "written by (DIR/case.toml, unchanged)") from None
     model.step = int(meta["step"])
     model.time = float(meta["time"])
     model.set_rng_state(meta["rng"])
@@ -397,12 +423,13 @@ def run(case=None, out=None, overrides=None, *, steps: int | None = None, restar
     """
     import sys
 
-    overrides = dict(_as_dict(overrides))
+    overrides = dict(as_flat_overrides(overrides))
     if steps is not None:
         overrides["run.steps"] = int(steps)
     if progress is None:
         progress = sys.stderr.isatty()
     if restart is not None:
+        restart_overrides(overrides)
         out = Path(restart)
         if not (out / "case.toml").is_file():
             raise CheckpointError(f"{out}: not a run directory (no case.toml); give the --out DIR of an earlier run")
@@ -448,7 +475,8 @@ def run(case=None, out=None, overrides=None, *, steps: int | None = None, restar
         return r.loop(progress, fresh=True)
 
 
-def _as_dict(overrides) -> dict:
+def as_flat_overrides(overrides) -> dict:
+    """Overrides as a flat ``{dotted key: value}`` dict (from a dict or ``key=value`` strings)."""
     if not overrides:
         return {}
     if isinstance(overrides, dict):

@@ -201,12 +201,12 @@ def sweep(case, params: dict[str, list[Any]], out, overrides: dict[str, Any] | l
     One row per run, as written to ``sweep.csv``.
     """
     from ..config import read_toml, resolve_case_path
-    from ..driver import _as_dict
+    from ..driver import as_flat_overrides
     from ..io.atomic import atomic_write_text
 
     src = resolve_case_path(case)
     data = read_toml(src)
-    fixed = _as_dict(overrides)
+    fixed = as_flat_overrides(overrides)
     combos = combinations(params)
     clash = sorted(set(fixed) & set(params))
     if clash:

@@ -54,6 +54,9 @@ Boundary = Literal["none", "periodic", "reflective"]
 # case schema
 
 
+#: state and work arrays per particle [bytes] (positions, velocities, rates, cell lists, pair buffers)
+_BYTES_PER_PARTICLE = 8 * 100
+
 class SPHSection(StrictModel):
     """The ``[sph]`` section: discretisation and numerical options."""
 
@@ -430,6 +433,15 @@ class SPH(Model):
         parts = []
         rigid_blocks = []  # (body name, solid density, cell volume, spacing, count, velocity) in block order
         scatters: dict[tuple, np.ndarray] = {}   # random draws by region and spacing
+        # the particle count of every block's lattice, before anything is allocated
+        n_lattice = 0
+        for b_i, blk in enumerate(case.block):
+            sp = blk.spacing_m if isinstance(blk.spacing_m, list) else [blk.spacing_m] * d
+            if min(len(blk.lo_m), len(blk.hi_m), len(sp)) >= d:  # else _vec below names the key
+                ext = np.abs(np.subtract(blk.hi_m[:d], blk.lo_m[:d])) / np.asarray(sp[:d], float)
+                n_lattice += float(np.prod(np.maximum(np.round(ext), 0.0)))
+        check_memory(int(min(n_lattice, 2.0**62) * _BYTES_PER_PARTICLE), "block.spacing_m",
+                     f"that is {n_lattice:.3g} particles; use fewer (a larger spacing_m)")
         for b_i, blk in enumerate(case.block):
             key = f"block[{b_i}]"
             lo = _vec(blk.lo_m, d, f"{key}.lo_m")
@@ -527,7 +539,7 @@ class SPH(Model):
         self.particles = Particles(dim=d, position=cat[0], velocity=cat[1], mass=cat[2], density=cat[3],
                                    internal_energy=cat[4], fluid_type=cat[5], kind=cat[6])
         n = self.particles.n
-        check_memory(n * 8 * 40 + 8 * n * 60, "block", "use fewer particles (larger spacing_m)")
+        check_memory(n * _BYTES_PER_PARTICLE, "block", "use fewer particles (larger spacing_m)")
         # virtual particles: mass and density of the first fluid (used only for XSPH friction)
         virt = self.kind == VIRTUAL
         self.mass[virt] = np.nan_to_num(self.mass[~virt].mean()) if (~virt).any() else 1.0
