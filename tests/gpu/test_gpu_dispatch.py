@@ -80,3 +80,14 @@ def test_benchmark_cpu_half_runs_anywhere(tmp_path):
     res = json.loads(out.read_text())["results"]
     assert [r["problem"].split()[0] for r in res][:2] == ["martensite", "bainite"]
     assert all(r["cpu_rate"] > 0 for r in res)
+
+
+def test_cuda_refuses_sph_physics_it_lacks_even_without_a_gpu():
+    """The support check runs before the CUDA check: a user learns what the device path
+    lacks on any machine (surface tension and viscous stress of Hysing's bubble)."""
+    from mesosteel.config import load_case
+    from mesosteel.gpu.dispatch import build_model
+
+    cfg = load_case("sph_bubble_hysing", {"run.backend": "cuda"})
+    with pytest.raises(CaseError, match=r"sph.density = \"number_density\".*CUDA backend does not implement"):
+        build_model(cfg)

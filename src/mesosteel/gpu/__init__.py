@@ -1,4 +1,4 @@
-"""CUDA backend (issue 7): Numba-CUDA kernels of the phase-field and SPH hot loops.
+"""CUDA backend: Numba-CUDA kernels of the phase-field and SPH hot loops.
 
 What this package owns
 ----------------------
@@ -14,6 +14,8 @@ What this package owns
 - :mod:`.sph_cuda`: cell-linked list (sort by cell), summation density, EOS and the pair
   rates (forces, energy, continuity, XSPH) on the device.
 - :mod:`.dispatch`: ``run.backend`` → the class to build (:func:`model_class`).
+- :mod:`.support`: what the CUDA path implements; a case asking for more is refused
+  before step 1 (:func:`~.support.require_supported`).
 
 Nothing here imports ``numba.cuda`` at package import: :func:`cuda_status` and
 :func:`model_class` work (and explain) on machines without numba-cuda or without a GPU.

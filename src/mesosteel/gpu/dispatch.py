@@ -10,6 +10,7 @@ import importlib
 
 from ..errors import CaseError
 from .device import require_cuda
+from .support import require_supported
 
 BACKENDS = ("cpu", "cuda")
 
@@ -56,5 +57,10 @@ def _load(name: str):
 
 
 def build_model(case):
-    """Build the model of a validated ``case`` on the backend its ``[run]`` asks for."""
-    return model_class(case.model, backend_of(case))(case)
+    """Build the model of a validated ``case`` on the backend its ``[run]`` asks for; a
+    CUDA case whose physics the device path lacks is refused first
+    (:func:`mesosteel.gpu.support.require_supported`)."""
+    backend = backend_of(case)
+    if backend == "cuda" and case.model in CUDA_MODELS:
+        require_supported(case)
+    return model_class(case.model, backend)(case)

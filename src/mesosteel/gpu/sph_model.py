@@ -17,6 +17,7 @@ import numpy as np
 
 from ..sph.model import SPH
 from .device import require_cuda
+from .support import require_supported
 from .sph_cuda import SPHDevice
 
 _RATES = ("acc", "dudt", "drhodt", "dvx", "phimax")
@@ -43,6 +44,7 @@ class SPHCuda(SPH):
     phimax = _rate("phimax")
 
     def __init__(self, case):
+        require_supported(case)  # also when built directly, not through the driver
         require_cuda()
         self._stale = False
         self._devstate = None
