@@ -32,7 +32,7 @@ def run(case=None, out=None, overrides=None, **kwargs):
 
 
 def sweep(case, params, out, overrides=None, **kwargs):
-    """Run every combination of ``params`` (``{"sph.h": [1.5, 2.0], ...}``) of a case on
+    """Run every combination of ``params`` (``{"cahn_hilliard.kappa": [1.0, 2.0], ...}``) of a case on
     dask.distributed, into ``out``; same as ``mesosteel sweep``. Returns the table rows.
     See :func:`mesosteel.parallel.sweep.sweep` for all keyword arguments.
     """

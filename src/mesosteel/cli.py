@@ -102,10 +102,10 @@ def _cmd_cases(args) -> int:
 
 def _cmd_validate(args) -> int:
     from .config import load_case
-    from .registry import get_model_class
+    from .driver import build_model
 
     cfg = load_case(args.case, args.set)
-    model = get_model_class(cfg.model)(cfg)
+    model = build_model(cfg)
     print(f"{args.case}: valid ({cfg.model}, {model.n_updates} updates/step, dt = {model.dt:.6g}, {cfg.run.steps} steps)")
     return 0
 

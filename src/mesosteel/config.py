@@ -73,6 +73,12 @@ class RunConfig(StrictModel):
         "default: dt_safety x the explicit stability limit",
     )
     dt_safety: float = Field(0.9, gt=0, le=1, description="fraction of the stability limit used when dt is not given")
+    end_time: float | None = Field(
+        None, gt=0,
+        description="physical time to end at, in the model's time unit (s for SI models); when given it sets "
+        "steps = ceil(end_time / dt) and shortens dt so that the last step ends exactly at end_time "
+        "(runs of a sweep then end at the same time whatever their dt); fixed time steps only",
+    )
     output_every: int = Field(100, ge=1, description="steps between field/particle outputs")
     checkpoint_every: int | None = Field(
         None, ge=1, description="steps between checkpoints (default 10 x output_every); one is always written at the end"

@@ -21,6 +21,7 @@ import errno
 import io as _io
 import json
 import logging
+import math
 import signal
 import threading
 import time as _time
@@ -395,6 +396,26 @@ def _build_model(cfg):
     return cls(cfg)
 
 
+def build_model(cfg):
+    """The model of a validated case, ready for its first step: on its backend, with
+    ``run.end_time`` resolved into ``run.steps`` and ``run.dt`` (the step shortened so that
+    ``steps x dt = end_time``), and ``cfg.run.dt`` set to the step it uses."""
+    model = _build_model(cfg)
+    end = cfg.run.end_time
+    if end is not None:
+        if getattr(model, "fixed_dt", 0.0) is None:
+            raise CaseError("run.end_time: this case's time step is adaptive; set its own end time "
+                            "(sph.end_time_s) instead")
+        steps = max(1, math.ceil(end / model.dt * (1.0 - 1e-12)))
+        dt = end / steps
+        if dt != model.dt:
+            cfg.run.dt = dt  # <= the model's step, hence within the stability limit
+            model = _build_model(cfg)
+        cfg.run.steps = steps
+    cfg.run.dt = model.dt
+    return model
+
+
 def _restore(model: Model, arrays: dict, meta: dict) -> None:
     try:
         model.load_state_arrays(arrays)
@@ -461,8 +482,7 @@ def run(case=None, out=None, overrides=None, *, steps: int | None = None, restar
     if case is None:
         case = "default"
     cfg = load_case(case, overrides)
-    model = _build_model(cfg)  # validates stability and memory: nothing written yet
-    cfg.run.dt = model.dt
+    model = build_model(cfg)  # validates stability and memory: nothing written yet
     out = Path(out) if out is not None else Path("outputs") / (cfg.name or cfg.model)
     comm = get_comm()
     _prepare_out(out, force, comm)

@@ -177,3 +177,14 @@ def test_model_that_finishes_early_stops_the_loop(tmp_path):
     assert s["time"] == pytest.approx(0.01, rel=1e-12) and s["steps"] < 100000
     last = sorted((tmp_path / "run" / "fields").glob("*.h5")) or sorted((tmp_path / "run" / "particles").glob("*.h5"))
     assert int(last[-1].stem.split("_")[1]) == s["steps"]
+
+
+def test_end_time_sets_steps_and_ends_exactly_there(tmp_path, small_ch):
+    """run.end_time: ceil(T/dt) steps of a dt shortened to T/steps; the run ends at T
+    (to round-off of the sum of the steps), within the stability limit."""
+    free = mesosteel.run(small_ch, out=tmp_path / "free", steps=1, progress=False)
+    small_ch["run"]["end_time"] = 0.1
+    s = mesosteel.run(small_ch, out=tmp_path / "timed", progress=False)
+    n = int(np.ceil(0.1 / free["dt"]))
+    assert s["steps"] == n and s["dt"] == pytest.approx(0.1 / n, rel=1e-15) and s["dt"] <= free["dt"]
+    assert s["time"] == pytest.approx(0.1, rel=1e-12)

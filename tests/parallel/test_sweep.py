@@ -22,8 +22,10 @@ from mesosteel.io.frames import list_outputs, read_frame  # noqa: E402
 from mesosteel import sweep  # noqa: E402
 from mesosteel.parallel.sweep import combinations, parse_params, run_name, split_values  # noqa: E402
 
-FIXED = {"grid.shape": [24, 24], "run.steps": 200, "run.output_every": 100, "run.checkpoint_every": 100,
+# every run ends at the same physical time whatever its dt (κ sets the step)
+FIXED = {"grid.shape": [24, 24], "run.end_time": 0.5, "run.output_every": 100, "run.checkpoint_every": 100,
          "run.previews": "none"}
+CASE = "pfhub_bm1a"
 PARAMS = {"cahn_hilliard.kappa": [1.0, 2.0]}
 
 
@@ -60,13 +62,13 @@ def test_parse_params_and_names():
 
 def test_sweep_two_runs_then_restart(tmp_path, client):
     out = tmp_path / "sw"
-    rows = sweep("default", PARAMS, out, FIXED, client=client)
+    rows = sweep(CASE, PARAMS, out, FIXED, client=client)
     assert [r["status"] for r in rows] == ["completed", "completed"]
     assert [r["cahn_hilliard.kappa"] for r in rows] == [1.0, 2.0]
     for r, kappa in zip(rows, PARAMS["cahn_hilliard.kappa"]):
         d = out / "runs" / r["run"]
         ref = tmp_path / f"ref_{kappa}"
-        s = run("default", out=ref, overrides={**FIXED, "cahn_hilliard.kappa": kappa}, progress=False)
+        s = run(CASE, out=ref, overrides={**FIXED, "cahn_hilliard.kappa": kappa}, progress=False)
         # the sweep's run is the direct run, to the bit
         assert np.array_equal(_last_field(d), _last_field(ref))
         assert r["diagnostics.free_energy"] == s["diagnostics"]["free_energy"]
@@ -88,7 +90,7 @@ def test_sweep_two_runs_then_restart(tmp_path, client):
     for ck in sorted((d1 / "checkpoints").glob("*.h5"))[1:]:
         ck.unlink()  # keep only the step-100 checkpoint
     ref1 = _last_field(d1)
-    rows2 = sweep("default", PARAMS, out, FIXED, client=client)
+    rows2 = sweep(CASE, PARAMS, out, FIXED, client=client)
     assert [r["status"] for r in rows2] == ["completed", "completed"]
     assert (out / "runs" / rows[0]["run"] / "summary.json").stat().st_mtime_ns == stamps[rows[0]["run"]]
     assert json.loads((d1 / "summary.json").read_text())["status"] == "completed"
@@ -96,15 +98,32 @@ def test_sweep_two_runs_then_restart(tmp_path, client):
     assert np.array_equal(_last_field(d1), ref1)  # continued bit-for-bit
 
 
+def test_sweep_runs_end_at_the_same_physical_time(tmp_path, client):
+    """κ changes dt: a step-count sweep would compare runs at different times, so it is
+    refused before anything runs; with run.end_time every run ends at that time."""
+    from mesosteel.errors import CaseError
+
+    fixed = {k: v for k, v in FIXED.items() if k != "run.end_time"}
+    with pytest.raises(CaseError, match=r"different physical times.*run.end_time"):
+        sweep(CASE, PARAMS, tmp_path / "refused", {**fixed, "run.steps": 200}, client=client)
+    assert not (tmp_path / "refused").exists()
+    out = tmp_path / "sw"
+    rows = sweep(CASE, PARAMS, out, fixed | {"run.end_time": 0.3, "grid.shape": [16, 16]}, client=client)
+    assert [r["time"] for r in rows] == pytest.approx([0.3, 0.3], rel=1e-12)
+    assert rows[0]["steps"] != rows[1]["steps"]  # different dt, same end
+    header = (out / "sweep.md").read_text().splitlines()[0]
+    assert "| time |" in header
+
+
 def test_sweep_survives_a_killed_worker(tmp_path, client):
     """Kill the worker process that runs a task; the scheduler reschedules it and the
     result is the same as the direct run's."""
-    fixed = {**FIXED, "grid.shape": [64, 64], "run.steps": 3000, "run.output_every": 1000,
+    fixed = {**FIXED, "grid.shape": [64, 64], "run.end_time": 7.5, "run.output_every": 1000,
              "run.checkpoint_every": 500}
     params = {"cahn_hilliard.kappa": [1.5, 2.5]}
     out = tmp_path / "sw"
     box: dict = {}
-    th = threading.Thread(target=lambda: box.update(rows=sweep("default", params, out, fixed, client=client)))
+    th = threading.Thread(target=lambda: box.update(rows=sweep(CASE, params, out, fixed, client=client)))
     th.start()
     killed = None
     t0 = time.time()
@@ -125,7 +144,7 @@ def test_sweep_survives_a_killed_worker(tmp_path, client):
     assert [r["status"] for r in rows] == ["completed", "completed"]
     for r, kappa in zip(rows, params["cahn_hilliard.kappa"]):
         ref = tmp_path / f"ref_{kappa}"
-        run("default", out=ref, overrides={**fixed, "cahn_hilliard.kappa": kappa}, progress=False)
+        run(CASE, out=ref, overrides={**fixed, "cahn_hilliard.kappa": kappa}, progress=False)
         assert np.array_equal(_last_field(out / "runs" / r["run"]), _last_field(ref))
 
 

@@ -33,7 +33,7 @@ def register(sub) -> None:
                                    "with the same --out, finished runs are not repeated.")
     p.add_argument("case", help="case file (TOML) or shipped case name")
     p.add_argument("--param", action="append", default=[], metavar="KEY=V1,V2,...",
-                   help="a case key and its values, e.g. sph.h=1.5,2.0 (repeat for more keys)")
+                   help="a case key and its values, e.g. cahn_hilliard.kappa=1,2 (repeat for more keys)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="fixed override for every run")
     p.add_argument("--out", help="sweep directory (default outputs/sweep_<case>)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://head:8786")

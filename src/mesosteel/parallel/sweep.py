@@ -1,12 +1,17 @@
 """Parameter sweeps: every combination of some case keys as an independent run on
 dask.distributed, collected into one table.
 
-``mesosteel sweep CASE --param sph.kernel=lucy,cubic --param sph.h=1.5,2.0 --out DIR``
+``mesosteel sweep CASE --param sph.kernel=lucy,cubic_spline --param sph.h_m=0.02,0.03 --out DIR``
 runs the 4 combinations of the two lists (dotted keys, as ``--set``), each as an ordinary
-run directory ``DIR/runs/NNN_kernel-lucy_h-1.5/`` (its overrides in
-``NNN_kernel-lucy_h-1.5.params.json`` beside it, and a line per try in ``.attempts``). The runs go to a dask ``LocalCluster``
+run directory ``DIR/runs/NNN_kernel-lucy_h_m-0.02/`` (its overrides in
+``NNN_kernel-lucy_h_m-0.02.params.json`` beside it, and a line per try in ``.attempts``). The runs go to a dask ``LocalCluster``
 (one single-threaded worker process per core) or to a running Dask cluster given by
 ``--scheduler ADDRESS``; then the outputs must be on a file system all workers see.
+
+Equal end times: results are compared against the parameters, so every run must end at
+the same physical time. A sweep whose runs' time steps differ (a mobility, κ or a
+diffusivity sets dt) is refused unless it ends on time (``run.end_time``, or an SPH case's
+``sph.end_time_s``); the table shows each run's end ``time``.
 
 Fault tolerance:
 
@@ -66,7 +71,7 @@ def split_values(text: str) -> list[str]:
 
 
 def parse_params(items: Iterable[str]) -> dict[str, list[Any]]:
-    """``["sph.h=1.5,2", "sph.kernel=lucy"]`` → ``{"sph.h": [1.5, 2], "sph.kernel": ["lucy"]}``."""
+    """``["sph.h_m=0.02,0.03", "sph.kernel=lucy"]`` → ``{"sph.h_m": [0.02, 0.03], "sph.kernel": ["lucy"]}``."""
     from ..config import parse_value
 
     params: dict[str, list[Any]] = {}
@@ -74,7 +79,7 @@ def parse_params(items: Iterable[str]) -> dict[str, list[Any]]:
         key, sep, values = item.partition("=")
         key = key.strip()
         if not sep or not key or not values.strip():
-            raise CaseError(f"--param {item}: expected KEY=V1,V2,..., e.g. --param sph.h=1.5,2.0")
+            raise CaseError(f"--param {item}: expected KEY=V1,V2,..., e.g. --param cahn_hilliard.kappa=1,2")
         if key in params:
             raise CaseError(f"--param {key} given twice; list all its values in one --param")
         vals = [parse_value(v) for v in split_values(values)]
@@ -185,7 +190,7 @@ def sweep(case, params: dict[str, list[Any]], out, overrides: dict[str, Any] | l
     Parameters
     ----------
     case : path to a TOML case or a shipped case name (read here, sent to the workers as data).
-    params : ``{"sph.h": [1.5, 2.0], ...}``, dotted case keys and their values.
+    params : ``{"cahn_hilliard.kappa": [1.0, 2.0], ...}``, dotted case keys and their values.
     out : the sweep directory.
     overrides : fixed dotted-key overrides for every run (as ``--set``).
     scheduler : address of a running Dask scheduler (default: a LocalCluster here).
@@ -213,12 +218,18 @@ def sweep(case, params: dict[str, list[Any]], out, overrides: dict[str, Any] | l
         raise CaseError(f"--set {clash[0]} is also a --param; give it in one place")
     # every combination must validate before anything runs (one-line error naming the run)
     from ..config import load_case
+    from ..driver import build_model
 
+    ends = []
     for combo in combos:
         try:
-            load_case(data, {**fixed, **combo})
+            cfg = load_case(data, {**fixed, **combo})
+            model = build_model(cfg)
         except CaseError as err:
             raise CaseError(f"sweep run {combo}: {err}") from None
+        ends.append((combo, _end_condition(cfg, model)))
+        del model
+    _same_end(ends)
     out = Path(out).resolve()
     (out / "runs").mkdir(parents=True, exist_ok=True)
     names = [run_name(i, c) for i, c in enumerate(combos)]
@@ -249,6 +260,31 @@ def sweep(case, params: dict[str, list[Any]], out, overrides: dict[str, Any] | l
     rows = [_row(n, c, r) for n, c, r in zip(names, combos, results)]
     write_results(out, list(params), rows, plot_keys)
     return rows
+
+
+def _end_condition(cfg, model) -> tuple[str, float]:
+    """How a run ends: ("time", t) when its end time is fixed whatever its dt
+    (``run.end_time``, or an SPH case's ``sph.end_time_s``), else ("steps", steps x dt)."""
+    if cfg.run.end_time is not None:
+        return "time", float(cfg.run.end_time)
+    sph_end = getattr(getattr(cfg, "sph", None), "end_time_s", None)
+    if sph_end is not None:
+        return "time", float(sph_end)
+    return "steps", float(cfg.run.steps * model.dt)
+
+
+def _same_end(ends: list[tuple[dict, tuple[str, float]]]) -> None:
+    """Refuse a sweep whose runs would end at different physical times: results are
+    compared against the parameter, so they must be at the same time."""
+    times = [t for _, (_, t) in ends]
+    lo, hi = min(times), max(times)
+    if hi - lo <= 1e-9 * abs(hi):
+        return
+    a = next(c for c, (_, t) in ends if t == lo)
+    b = next(c for c, (_, t) in ends if t == hi)
+    raise CaseError(f"sweep: the runs' time steps differ, so run.steps would end them at different physical times "
+                    f"(t = {lo:.6g} for {a}, {hi:.6g} for {b}); set run.end_time (e.g. --set run.end_time={lo:.4g}) "
+                    "so that every run ends at the same time")
 
 
 # --- results ----------------------------------------------------------------------------
@@ -297,7 +333,8 @@ def write_results(out: Path, param_keys: list[str], rows: list[dict], plot_keys:
     # Markdown: the parameters, the status and the result keys that differ between runs
     varying = [c for c in cols if c not in ("run", "error", *param_keys, "status")
                and len({_fmt(r.get(c)) for r in rows}) > 1 and not c.startswith("diagnostics.")]
-    md_cols = ["run", *param_keys, "status", *[c for c in varying if c not in _BOOKKEEPING][:12]]
+    md_cols = ["run", *param_keys, "status", *(["time"] if "time" in cols else []),
+               *[c for c in varying if c not in _BOOKKEEPING][:12]]
     lines = ["| " + " | ".join(md_cols) + " |", "|" + "---|" * len(md_cols)]
     lines += ["| " + " | ".join(_fmt(r.get(c)) for c in md_cols) + " |" for r in rows]
     failed = [r for r in rows if r["status"] != "completed"]
