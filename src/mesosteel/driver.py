@@ -258,7 +258,7 @@ class Run:
         rate = m.n_updates * h["steps_timed"] / h["stepping_s"] if h["stepping_s"] > 0 else 0.0
         s = {
             "model": m.case.model, "case": self.case.name, "description": self.case.description,
-            "status": status, "steps": m.step, "time": m.time, "dt": m.dt,
+            **self._size(), "status": status, "steps": m.step, "time": m.time, "dt": m.dt,
             "time_unit": getattr(m, "time_unit", ""),
             "wall_time_s": h["wall_time_s"], "updates_per_s": rate, "updates_per_step": m.n_updates,
             "diagnostics": self.diag_rows[-1] if self.diag_rows else {},
@@ -274,6 +274,17 @@ class Run:
         if self.root:
             atomic_write_text(self.out / "summary.json", json.dumps(_jsonable(s), indent=2) + "\n")
         return s
+
+    def _size(self) -> dict:
+        """What was actually run: the grid shape (after every override) and the particles."""
+        out = {}
+        grid = getattr(self.case, "grid", None)
+        if grid is not None and getattr(grid, "shape", None) is not None:
+            out["grid_shape"] = [int(n) for n in grid.shape]
+        pos = getattr(self.model, "pos", None)
+        if isinstance(pos, np.ndarray):
+            out["particles"] = int(pos.shape[0])
+        return out
 
     def finish(self, status: str) -> dict:
         s = self.summary(status)

@@ -1047,12 +1047,13 @@ class SPH(Model):
                 "mass": self.mass.copy(), "density": self.rho.copy(), "pressure": self.p.copy(),
                 "velocity": self.vel[:, :d].copy(), "internal_energy": self.u.copy(),
                 "temperature": self.T.copy(), "entropy": self.s.copy(), "fluid_type": ft,
+                "kind": self.kind.astype(np.int32),  # particles.PARTICLE_KINDS: 0 fluid, 1 fixed, 2 virtual, 3 rigid
                 **({"body": self.bodies.bid[: self.pos.shape[0]].copy()} if self.has_bodies else {}),
             },
             length_unit="m",
             units={"mass": "kg", "density": "kg/m^3", "pressure": "Pa", "velocity": "m/s",
                    "internal_energy": "J/kg", "temperature": "K", "entropy": "J/(kg K)", "fluid_type": "1",
-                   "body": "1"},
+                   "kind": "1", "body": "1"},
         )
 
     _BODY_COLS = 13  # step, time, body, X (3), V (3), ω_z, F_fluid (3)

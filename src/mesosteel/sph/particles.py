@@ -13,6 +13,9 @@ import numpy as np
 
 FLUID, FIXED, VIRTUAL = 0, 1, 2
 
+#: the codes of the ``kind`` attribute of particle outputs (rigid: :data:`mesosteel.sph.bodies.RIGID`)
+PARTICLE_KINDS = {0: "fluid", 1: "fixed", 2: "virtual", 3: "rigid"}
+
 
 @dataclass
 class Particles:
