@@ -119,35 +119,64 @@ def _jsonable(obj):
 # --------------------------------------------------------------------------------------
 # progress and logging
 
+#: what the bar says until the first chunk of steps is done (Numba compiles then)
+_FIRST_STEPS = "first steps: compiling kernels on a first run (cached for later runs)…"
+
+
 class _Progress:
-    """A rich progress bar with steps/s and ETA (silent when disabled)."""
+    """A rich progress bar with steps/s and ETA (silent when disabled). Until the first
+    update it says that kernels may be compiling; the rate then counts from there."""
 
     def __init__(self, enabled: bool, total: int, start: int, label: str):
         self.enabled = enabled
         self._p = None
+        self._label = label
         if enabled:
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn,
                                        TimeElapsedColumn, TimeRemainingColumn)
 
             self._p = Progress(
-                TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                SpinnerColumn(), TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                 TextColumn("{task.fields[rate]} steps/s"), TimeElapsedColumn(),
-                TextColumn("ETA"), TimeRemainingColumn(),
+                TextColumn("ETA"), TimeRemainingColumn(), console=_console(),
             )
             self._p.start()
-            self._task = self._p.add_task(label, total=total, completed=start, rate="-")
+            self._task = self._p.add_task(f"{label}: {_FIRST_STEPS}", total=total, completed=start, rate="-")
         self._t0 = _time.perf_counter()
         self._s0 = start
+        self._first = True
 
     def update(self, step: int) -> None:
-        if self._p is not None:
-            dt = _time.perf_counter() - self._t0
-            rate = (step - self._s0) / dt if dt > 0 else 0.0
-            self._p.update(self._task, completed=step, rate=f"{rate:,.1f}")
+        if self._p is None:
+            return
+        if self._first:  # compilation is over: the rate counts from here
+            self._first = False
+            self._p.update(self._task, completed=step, description=self._label)
+            self._t0, self._s0 = _time.perf_counter(), step
+            return
+        dt = _time.perf_counter() - self._t0
+        rate = (step - self._s0) / dt if dt > 0 else 0.0
+        self._p.update(self._task, completed=step, rate=f"{rate:,.1f}")
 
     def close(self) -> None:
         if self._p is not None:
             self._p.stop()
+
+
+def _console():
+    from rich.console import Console
+
+    return Console(stderr=True)
+
+
+@contextlib.contextmanager
+def _preparing(enabled: bool, what: str):
+    """A spinner on stderr while the model is built (its set-up kernels may compile)."""
+    if not enabled:
+        yield
+        return
+    with _console().status(f"{what}: building the model (kernels compile on a first run, then are cached)…"):
+        yield
 
 
 @contextlib.contextmanager
@@ -470,7 +499,8 @@ def run(case=None, out=None, overrides=None, *, steps: int | None = None, restar
         arrays, meta = read_checkpoint(ckpt)
         if meta.get("model") != cfg.model:
             raise CheckpointError(f"{ckpt}: checkpoint of model {meta.get('model')!r}, case is {cfg.model!r}")
-        model = _build_model(cfg)
+        with _preparing(progress and get_comm().rank == 0, cfg.name or cfg.model):
+            model = _build_model(cfg)
         _restore(model, arrays, meta)
         if cfg.run.steps <= model.step:
             raise CheckpointError(
@@ -493,7 +523,8 @@ def run(case=None, out=None, overrides=None, *, steps: int | None = None, restar
     if case is None:
         case = "default"
     cfg = load_case(case, overrides)
-    model = build_model(cfg)  # validates stability and memory: nothing written yet
+    with _preparing(progress and get_comm().rank == 0, cfg.name or cfg.model):
+        model = build_model(cfg)  # validates stability and memory: nothing written yet
     out = Path(out) if out is not None else Path("outputs") / (cfg.name or cfg.model)
     comm = get_comm()
     _prepare_out(out, force, comm)
