@@ -7,7 +7,9 @@ Areas (one subpackage each):
 - :mod:`mesosteel.pf`       phase-field models on uniform grids (engine, martensite, bainite).
 - :mod:`mesosteel.sph`      smoothed-particle hydrodynamics.
 - :mod:`mesosteel.io`       HDF5/XDMF writers, previews, checkpoints (no physics).
-- :mod:`mesosteel.parallel` distributed runs.
+- :mod:`mesosteel.parallel` distributed runs and parameter sweeps.
+- :mod:`mesosteel.couple`   SPH and phase field coupled (solidification in flow).
+- :mod:`mesosteel.gpu`      the CUDA backend.
 
 Data flows one way: case file → validated config (:mod:`mesosteel.config`) → model
 state + kernels (a :class:`mesosteel.model.Model`) → driver loop (:mod:`mesosteel.driver`)
@@ -15,7 +17,7 @@ state + kernels (a :class:`mesosteel.model.Model`) → driver loop (:mod:`mesost
 """
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 __all__ = ["run", "sweep", "load_case", "__version__"]
 

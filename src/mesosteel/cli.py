@@ -170,7 +170,7 @@ def _cmd_plot(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from ._version import __version__
 
     p = argparse.ArgumentParser(prog="mesosteel", description="Mesoscale simulation of steel processing.")
     p.add_argument("--version", action="version", version=f"mesosteel {__version__}")

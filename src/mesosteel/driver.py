@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .config import CaseBase, apply_overrides, dump_case, load_case, read_toml
 from .errors import (CaseError, CheckpointError, Interrupted, MesosteelError, ModelRangeError, OutputError,
                      WriteError)

@@ -11,7 +11,8 @@ import pytest
 from mesosteel.config import load_case
 from mesosteel.pf.allen_cahn import AllenCahn
 from mesosteel.pf.cahn_hilliard import CahnHilliard
-from mesosteel.pf.verification import bm7_case, bm7_error, bm7_exact, bm7_source, observed_order
+from mesosteel.pf.allen_cahn import bm7_error
+from mesosteel.pf.verification import bm7_case, bm7_exact, bm7_source, observed_order
 
 
 def test_bm7_source_solves_the_equation_symbolically():

@@ -61,7 +61,7 @@ def foreign_entries(out: Path) -> list[Path]:
 def mark(out: Path) -> str:
     """Write the marker of a new run directory; return the run id."""
     run_id = uuid.uuid4().hex
-    from .. import __version__
+    from .._version import __version__
 
     atomic_write_text(out / MARKER, json.dumps({"run_id": run_id, "mesosteel_version": __version__,
                                                 "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}) + "\n")

@@ -21,7 +21,7 @@ from .double_well import GradientFlowParams
 from .grid import Grid, GridConfig
 from .initial import InitialConfig, initial_field
 from .kernels import allen_cahn_step, free_energy_planes, plane_sums
-from .verification import BM7, bm7_exact, bm7_source
+from .verification import BM7, bm7_case, bm7_exact, bm7_source
 
 
 class AllenCahnParams(GradientFlowParams):
@@ -113,3 +113,14 @@ class AllenCahn(GridModel):
              "ranks": self.comm.size}
         s.update(self.diagnostics())
         return s
+
+
+def bm7_error(nx: int, dt: float, t_end: float = 8.0) -> float:
+    """L2 error at ``t_end`` of PFHub BM7a (:func:`mesosteel.pf.verification.bm7_case`) on an
+    nx × nx/2 grid with time step ≈ dt."""
+    from ..config import load_case
+
+    cfg = load_case(bm7_case(nx, dt, t_end=t_end))
+    m = AllenCahn(cfg)
+    m.advance(cfg.run.steps)
+    return m.exact_error_l2()

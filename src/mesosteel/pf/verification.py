@@ -56,17 +56,6 @@ def bm7_case(nx: int, dt: float | None = None, kappa: float = 4e-4, t_end: float
     }
 
 
-def bm7_error(nx: int, dt: float, t_end: float = 8.0) -> float:
-    """L2 error at ``t_end`` of BM7a on an nx × nx/2 grid with time step ≈ dt."""
-    from ..config import load_case
-    from .allen_cahn import AllenCahn
-
-    cfg = load_case(bm7_case(nx, dt, t_end=t_end))
-    m = AllenCahn(cfg)
-    m.advance(cfg.run.steps)
-    return m.exact_error_l2()
-
-
 def observed_order(sizes, errors) -> float:
     """Least-squares slope p of log E = −p log N + b (N cells per side)."""
     p = np.polyfit(np.log(np.asarray(sizes, float)), np.log(np.asarray(errors, float)), 1)[0]
