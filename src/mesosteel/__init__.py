@@ -17,7 +17,31 @@ state + kernels (a :class:`mesosteel.model.Model`) → driver loop (:mod:`mesost
 """
 from __future__ import annotations
 
+import os as _os
+import sys as _sys
+
 from ._version import __version__
+
+
+def _default_threading_layer() -> None:
+    """Numba's ``workqueue`` threading layer unless the user chose one.
+
+    Its idle threads sleep instead of spinning, so a run on a machine where another
+    process holds a core does not stall at every parallel region (OpenMP's spinning
+    barrier made a two-thread SPH run 5x slower than one thread there; docs/performance.md,
+    "Threads on a shared machine"). Set ``NUMBA_THREADING_LAYER=omp`` to choose OpenMP.
+    """
+    if "NUMBA_THREADING_LAYER" in _os.environ:
+        return
+    _os.environ["NUMBA_THREADING_LAYER"] = "workqueue"  # read when Numba is imported (and by child processes)
+    if "numba" in _sys.modules:  # imported before mesosteel: still in time before the first parallel launch
+        import numba
+
+        if numba.config.THREADING_LAYER == "default":
+            numba.config.THREADING_LAYER = "workqueue"
+
+
+_default_threading_layer()
 
 __all__ = ["run", "sweep", "load_case", "__version__"]
 
