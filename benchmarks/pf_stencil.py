@@ -4,7 +4,7 @@ float64 grid: the Numba kernel of mesosteel, a plain NumPy version and a C/OpenM
 
     python benchmarks/pf_stencil.py [--n 128] [--repeat 20] [--threads 2]
 
-Prints cell-updates/s of each and the ratios Numba/C and Numba/NumPy. Targets (issue 2):
+Prints cell-updates/s of each and the ratios Numba/C and Numba/NumPy. Targets:
 Numba >= 0.7x C and >= 20x NumPy on 2 cores.
 """
 from __future__ import annotations

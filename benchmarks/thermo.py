@@ -1,4 +1,4 @@
-"""Speed of the Fe–C kernels against pycalphad (issue 3, item 5).
+"""Speed of the Fe–C kernels against pycalphad.
 
 Evaluates G, μ_C and d²G/dx² of BCC_A2 and FCC_A1 at N random (x, T) points with the
 parallel Numba kernels, and G of both phases with ``pycalphad.calculate`` on a subset,

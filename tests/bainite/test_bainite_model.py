@@ -227,7 +227,7 @@ def test_requested_dt_above_limit_is_refused():
 
 
 def test_constant_mobility_is_stiffer():
-    # NOTES: with a constant M_c the diffusivity grows like RT/x as ferrite empties, and the
+    # docs/thesis-notes.md §3.3: with a constant M_c the diffusivity grows like RT/x as ferrite empties, and the
     # explicit limit shrinks accordingly; the atomic mobility does not
     m = single_subunit(12)
     deff = m.D_a  # the constant M_c with the same D_eff at the mean carbon

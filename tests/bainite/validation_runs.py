@@ -1,5 +1,5 @@
 """Reduced-size runs of the shipped bainite cases: the pictures of docs/bainite.md and the
-numbers of docs/parts/bainite-validation.md. Not collected by pytest (minutes of run time).
+numbers of docs/validation.md (bainite). Not collected by pytest (minutes of run time).
 
 Usage::
 

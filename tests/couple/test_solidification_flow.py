@@ -1,7 +1,7 @@
 """The two-way coupled dendrite in an SPH melt (``model = "solidification_flow"``).
 
 Checks: with the melt at rest the coupled solver gives the stand-alone phase-field dendrite
-(issue #8: tip within 2 %; at rest the liquid exerts no force and the interpolated velocity
+(tip within 2 %; at rest the liquid exerts no force and the interpolated velocity
 is exactly zero, so the tips agree to round-off); in a flow the arm facing it grows faster
 (the effect reproduced with the prescribed flow, here with the velocity computed by SPH);
 frozen particles sit in the solid and are at rest; restart is bit-for-bit; the SPH box must

@@ -1,5 +1,5 @@
 """CPU vs CUDA (Numba's simulator) on small runs: the figure of docs/gpu.md (bainite) and
-the numbers of docs/parts/gpu-validation.md. Not collected by pytest (about a minute).
+the numbers of docs/gpu.md and docs/validation.md. Not collected by pytest (about a minute).
 
     PYTHONPATH=src python3 tests/gpu/validation_runs.py [--n 16] [--steps 12]
 

@@ -1,4 +1,4 @@
-"""Full-size martensite runs behind docs/parts/martensite-validation.md and the pictures in
+"""Full-size martensite runs behind docs/validation.md (martensite) and the pictures in
 docs/img/martensite-*.png (not collected by pytest; minutes on 2 cores).
 
     PYTHONPATH=src python3 tests/martensite/full_size.py OUTDIR [part ...]

@@ -165,8 +165,8 @@ def test_voronoi_kernel_matches_kdtree():
 
 
 def test_K_from_the_thermo_module():
-    """With mesosteel.thermo (Gustafson 1985) and 1.0e-6 m3/mol, K at 673.15 K is the NOTES'
-    -1780 and -1336 J/mol Fe x 1e6 for x = 0.0111 and 0.0211 (NOTES quote 4 digits: 1 J/mol)."""
+    """With mesosteel.thermo (Gustafson 1985) and 1.0e-6 m3/mol, K at 673.15 K is docs/thesis-notes.md §1.4's
+    -1780 and -1336 J/mol Fe x 1e6 for x = 0.0111 and 0.0211 (quoted to 4 digits: 1 J/mol)."""
     pytest.importorskip("mesosteel.thermo")
     for x, K_ref in ((0.0111, -1780e6), (0.0211, -1336e6)):
         m = make_model({"grid": {"shape": [12, 12, 12]},

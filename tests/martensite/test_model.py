@@ -47,7 +47,7 @@ def test_plate_grows_thin_along_predicted_normal():
     t = m.plates()
     assert t["volume_cells"][0] > 1000
     # oblate: thickness/length well below 1. The measured ratio (~0.2) exceeds the input
-    # c/a = 0.045 because the plate is only a few interface widths thick (NOTES, App. E).
+    # c/a = 0.045 because the plate is only a few interface widths thick (docs/thesis-notes.md §2.10, App. E).
     assert t["aspect_ratio"][0] < 0.3
     # the thinnest principal axis points along the predicted normal (3 deg: Done-when)
     assert t["normal_angle_deg"][0] < 3.0

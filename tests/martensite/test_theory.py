@@ -77,7 +77,7 @@ def test_predicted_normals_24_distinct():
     # distinct as planes (n and -n are the same plane)
     cosines = np.abs(n @ n.T)[np.triu_indices(24, 1)]
     assert cosines.max() < 1 - 1e-6
-    # for a scaled-rotation H the normal is H's third row (NOTES: ~26 deg from {3 15 10})
+    # for a scaled-rotation H the normal is H's third row (docs/thesis-notes.md §2.7: ~26 deg from {3 15 10})
     np.testing.assert_allclose(abs(n1 @ H[2] / np.linalg.norm(H[2])), 1, atol=1e-9)
 
 

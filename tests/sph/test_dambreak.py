@@ -1,7 +1,7 @@
 """Dam break with gravity, Tait EOS, fixed wall particles and reflective walls (small sizes).
 
 The full cases (cases/sph_dambreak_square.toml, sph_dam_collapse.toml) are run in
-docs/parts/sph-validation.md; here the same set-up at 20 x 20 particles is checked against
+docs/validation.md (SPH); here the same set-up at 20 x 20 particles is checked against
 conservation of energy, containment, and Ritter's shallow-water bound on the front speed."""
 import numpy as np
 import pytest
@@ -56,7 +56,7 @@ def test_energy_budget(run):
         # §4.9's bounce-back moves a particle discontinuously (back to its previous position,
         # or to its mirror image), changing its potential and compression energy without
         # the forces doing that work; measured +4.0 % (+4.7 % mirrored) of the released
-        # energy at T = 1, documented in docs/parts/sph-validation.md
+        # energy at T = 1, documented in docs/validation.md (SPH)
         pytest.skip("bounce-back walls do not conserve energy by construction")
     e = m.energies()
     released = e0["potential_J"] - e["potential_J"]

@@ -1,4 +1,4 @@
-"""The test-side exact Riemann solver reproduces the reference values of NOTES.md and
+"""The test-side exact Riemann solver reproduces the reference values of docs/thesis-notes.md §4.4 and
 conserves mass, momentum and energy across the wave pattern."""
 import numpy as np
 import pytest
@@ -10,7 +10,7 @@ SOD = dict(left=(1.0, 0.0, 1.0), right=(0.25, 0.0, 0.1795), gamma=1.4)
 
 def test_notes_values():
     s = solve(**SOD)
-    # NOTES.md quotes five significant digits
+    # docs/thesis-notes.md §4.4 quotes five significant digits
     assert s.p_star == pytest.approx(0.42935, abs=6e-6)
     assert s.u_star == pytest.approx(0.67310, abs=6e-6)
     assert s.rho_star_left == pytest.approx(0.54666, abs=6e-6)

@@ -1,4 +1,4 @@
-"""Sod shock tube (thesis §4.10.3, NOTES initial state) against the exact Riemann solution."""
+"""Sod shock tube (thesis §4.10.3, docs/thesis-notes.md §4.4 initial state) against the exact Riemann solution."""
 import numpy as np
 import pytest
 

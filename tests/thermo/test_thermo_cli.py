@@ -22,7 +22,7 @@ def test_point_json_reports_the_api_values(capsys, db):
     assert res["BCC_A2"]["G_J_per_mol"] == db.gibbs("BCC_A2", 0.0111, 673.15)
     assert res["FCC_A1"]["mu_C_J_per_mol"] == db.chemical_potentials("FCC_A1", 0.0111, 673.15)[1]
     assert res["FCC_A1"]["d2G_dx2_J_per_mol"] == db.d2gibbs("FCC_A1", 0.0111, 673.15)
-    assert res["K_J_per_m3"] == pytest.approx(-1780e6, abs=0.5e6)  # NOTES, thesis -1.8e9
+    assert res["K_J_per_m3"] == pytest.approx(-1780e6, abs=0.5e6)  # docs/thesis-notes.md §1.4, thesis -1.8e9
     # T0 at this x: G_a = G_g there
     assert db.delta_g(0.0111, res["T0_K"]) == pytest.approx(0.0, abs=1e-8)
     assert res["T0prime_K"] < res["T0_K"]

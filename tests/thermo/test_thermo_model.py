@@ -77,16 +77,16 @@ def test_broadcasting(db):
     assert db.gibbs("CEMENTITE", None, T).shape == (3, 1)
 
 
-# ------------------------------------------------------------------ thesis numbers (NOTES)
+# ------------------------------------------------------------------ thesis numbers (docs/thesis-notes.md §1.4, §1.6)
 def test_thesis_energies_at_720C(db):
-    """NOTES: G_alpha = -41783, G_gamma = -41797 J/mol Fe at x = 0.0111, 993.15 K
+    """docs/thesis-notes.md §1.4: G_alpha = -41783, G_gamma = -41797 J/mol Fe at x = 0.0111, 993.15 K
     (pycalphad values rounded to 1 J/mol, hence the 0.5 J/mol tolerance)."""
     assert db.gibbs("BCC_A2", 0.0111, 993.15, per="Fe") == pytest.approx(-41783, abs=0.5)
     assert db.gibbs("FCC_A1", 0.0111, 993.15, per="Fe") == pytest.approx(-41797, abs=0.5)
 
 
 def test_thesis_driving_forces_at_400C(db):
-    """NOTES: K = -1780 and -1336 J/mol Fe at 673.15 K (thesis: -1.8e9, -1.4e9 'Pa' with a
+    """docs/thesis-notes.md §1.4: K = -1780 and -1336 J/mol Fe at 673.15 K (thesis: -1.8e9, -1.4e9 'Pa' with a
     molar volume of 1e-6 m^3/mol Fe). Tolerance: rounding to 1 J/mol."""
     K1, K2 = db.driving_force([0.0111, 0.0211], 673.15, molar_volume=1.0e-6)
     assert K1 / 1e6 == pytest.approx(-1780, abs=0.5)
@@ -96,7 +96,7 @@ def test_thesis_driving_forces_at_400C(db):
 
 
 def test_thesis_t0_at_400C(db):
-    """NOTES: x(T0) = 0.05064 at 673.15 K (the thesis' 'c < 0.051'); T0' lies at lower x."""
+    """docs/thesis-notes.md §1.6: x(T0) = 0.05064 at 673.15 K (the thesis' 'c < 0.051'); T0' lies at lower x."""
     x0 = db.t0(673.15)
     assert x0 == pytest.approx(0.05064, abs=5e-6)
     assert db.delta_g(x0, 673.15) == pytest.approx(0.0, abs=1e-8)

@@ -23,7 +23,7 @@ TDB = Path(__file__).resolve().parents[1] / "data" / "FeC_Gustafson1985.tdb"
 COMPS = ["FE", "C", "VA"]
 P0 = 101325.0
 
-# Grid of the comparison (issue 3): x in [1e-5, 0.05], T in [600, 1200] K, kept coarse.
+# Grid of the comparison: x in [1e-5, 0.05], T in [600, 1200] K, kept coarse.
 X_GRID = np.geomspace(1e-5, 0.05, 7)
 T_GRID = np.linspace(600.0, 1200.0, 7)
 SITES = {"BCC_A2": (1.0, 3.0), "FCC_A1": (1.0, 1.0)}
@@ -127,7 +127,7 @@ def test_alpha_gamma_boundary_matches_pycalphad_equilibrium(pyc, db, T):
     # overall composition inside the two-phase field; pycalphad's phase compositions do
     # not depend on it (checked by the assert on the phases found)
     xa_ref, xg_ref, _ = _pyc_two_phase(pyc, T, np.sqrt(xa * xg))
-    # 1e-8 in mole fraction (issue); the two codes agree to ~1e-12
+    # 1e-8 in mole fraction (the accuracy asked of the kernels); the two codes agree to ~1e-12
     assert abs(xa - xa_ref) < 1e-8
     assert abs(xg - xg_ref) < 1e-8
 
@@ -160,7 +160,7 @@ def test_pure_iron_a3_matches_pycalphad(pyc, db):
 
 
 def test_t0_matches_pycalphad(pyc, db):
-    """x(T0) at 673.15 K from pycalphad's G curves (NOTES: 0.05064, the thesis' x < 0.051)."""
+    """x(T0) at 673.15 K from pycalphad's G curves (docs/thesis-notes.md §1.6: 0.05064, the thesis' x < 0.051)."""
     T = 673.15
 
     def dg(x):

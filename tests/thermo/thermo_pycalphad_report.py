@@ -1,4 +1,4 @@
-"""Print the mesosteel-vs-pycalphad comparison table of docs/parts/thermo-validation.md.
+"""Print the mesosteel-vs-pycalphad comparison table of docs/validation.md (thermodynamics).
 
     PYTHONPATH=src python3 tests/thermo/thermo_pycalphad_report.py
 

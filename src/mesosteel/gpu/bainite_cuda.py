@@ -4,7 +4,7 @@ Device twins of :mod:`mesosteel.pf.bainite_kernel`, with the same floating-point
 operations in the same order (see :mod:`.pf_cuda` for why):
 
 - :func:`bainite_phi_step_device` ↔ :func:`~mesosteel.pf.bainite_kernel.phi_step`: the
-  martensite φ update (Eq. 3.19 with the NOTES sign) with the local driving force
+  martensite φ update (Eq. 3.19 with the sign of docs/thesis-notes.md §2.2) with the local driving force
   K(c, T) in Q_p(K) = Q0_p + K·P_p (Eq. 3.31), growth only for active sub-units, the T0′
   rule (ΔG(γ→α) < −E) for cells joining a sub-unit, and the boundary-contact flags;
 - :func:`carbon_potential_device` ↔ :func:`~mesosteel.pf.bainite_kernel.carbon_potential`:

@@ -10,7 +10,7 @@ rounding, and a GPU to the few ulps that fused multiply-adds change):
   :func:`mesosteel.pf.kernels.cahn_hilliard_mu` and ``cahn_hilliard_update``
   (μ = f'(c) − κ∇²c, then c ← c + Δt M ∇²μ in place: flux form, Σc conserved);
 - :func:`martensite_step_device` ↔ :func:`mesosteel.pf.martensite_kernel.step_kernel`
-  (thesis Eq. 3.19 with the NOTES sign, driving force Eq. 3.31 per cell, plate ids,
+  (thesis Eq. 3.19 with the sign of docs/thesis-notes.md §2.2, driving force Eq. 3.31 per cell, plate ids,
   27-point isotropic or 2/7-point central stencils; grid units for the gradients as
   documented there).
 

@@ -1,6 +1,6 @@
 """The Fe–C database object: Gibbs energies, chemical potentials, equilibria, driving forces.
 
-Bases (NOTES "Thermodynamics"; also in ``docs/parts/thermo-decisions.md``):
+Bases (docs/thesis-notes.md §1.1; decisions in ``docs/decisions.md``):
 
 * Gibbs energies are J per mole of atoms (Fe + C) unless ``per="Fe"`` (J per mole of Fe).
   The thesis' Eq. 2.57 is per mole of formula units Fe_a(C,Va)_b; it is divided by
@@ -239,7 +239,7 @@ class FeC:
             Temperature [K].
         molar_volume
             V_m [m³ per mole of Fe]. 7.1e-6 is physical; 1.0e-6 reproduces the thesis'
-            printed "J/m³" (NOTES: they are J per mole of Fe × 10⁶).
+            printed "J/m³" (docs/thesis-notes.md §1.4: they are J per mole of Fe × 10⁶).
         """
         if not molar_volume > 0.0:
             raise ValueError("molar_volume must be > 0 [m³ per mole of Fe]")

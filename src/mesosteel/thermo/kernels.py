@@ -2,7 +2,7 @@
 
 Every kernel takes a packed phase vector ``P`` (see :mod:`mesosteel.thermo.database`; get
 it from :attr:`mesosteel.thermo.FeC.bcc` / ``.fcc`` / ``.liquid``), the carbon mole fraction
-``x`` and the temperature ``T`` [K]. Bases (thesis §2.2, NOTES "Thermodynamics"):
+``x`` and the temperature ``T`` [K]. Bases (thesis §2.2, docs/thesis-notes.md §1.1):
 
 * ``gibbs_m``, ``d2gibbs_m``: J per mole of atoms (Fe + C), as a function of x.
 * ``mu_c``, ``mu_fe``: J/mol of the component (vacancies have μ = 0).
@@ -286,7 +286,7 @@ def driving_force_density(Pa, Pg, x, T, molar_volume):
     """Chemical driving force K = (G_α − G_γ)/V_m [J/m³], Eq. 3.20.
 
     ΔG is taken per mole of Fe and ``molar_volume`` is in m³ per mole of Fe
-    (1.0e-6 reproduces the thesis' numbers, 7.1e-6 is physical; NOTES).
+    (1.0e-6 reproduces the thesis' numbers, 7.1e-6 is physical; docs/thesis-notes.md §1.4).
     """
     return delta_g(Pa, Pg, x, T) / ((1.0 - x) * molar_volume)
 

@@ -163,7 +163,7 @@ def test_driver_run_with_backend_cuda(tmp_path):
     from mesosteel.config import RunConfig
 
     if "backend" not in RunConfig.model_fields:
-        pytest.skip("run.backend is not wired into RunConfig/driver yet (hook listed in docs/parts/gpu-decisions.md)")
+        pytest.skip("run.backend is not in RunConfig")
     import mesosteel
 
     data = _martensite_case()

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-sph = pytest.importorskip("mesosteel.sph", reason="mesosteel.sph (branch sph) is not merged into this branch yet")
+sph = pytest.importorskip("mesosteel.sph", reason="mesosteel.sph is not importable")
 
 from numba import cuda  # noqa: E402
 
