@@ -1,5 +1,6 @@
 # mesosteel — two commands that work on a fresh machine:
-#   make demo   creates .venv, installs mesosteel, runs the default case, says where the pictures are
+#   make demo   creates .venv, installs mesosteel, runs the default case (bainite in two austenite
+#               grains), renders it in 3D with a carbon slice and says where the pictures are
 #   make test   same environment plus test dependencies, runs the test suite
 PYTHON ?= python3
 VENV   := .venv
@@ -22,6 +23,8 @@ $(VENV)/.test: $(VENV)/.base
 
 demo: $(VENV)/.base
 	$(BIN)/mesosteel run --out $(DEMO_OUT) --force
+	$(BIN)/mesosteel render $(DEMO_OUT)
+	@echo "3D picture and carbon slice: $(DEMO_OUT)/render/"
 
 test: $(VENV)/.test
 	$(BIN)/python -m pytest -m "not slow" -q

@@ -60,13 +60,13 @@ def test_parse_params_and_names():
 
 def test_sweep_two_runs_then_restart(tmp_path, client):
     out = tmp_path / "sw"
-    rows = sweep("default", PARAMS, out, FIXED, client=client)
+    rows = sweep("spinodal_demo", PARAMS, out, FIXED, client=client)
     assert [r["status"] for r in rows] == ["completed", "completed"]
     assert [r["cahn_hilliard.kappa"] for r in rows] == [1.0, 2.0]
     for r, kappa in zip(rows, PARAMS["cahn_hilliard.kappa"]):
         d = out / "runs" / r["run"]
         ref = tmp_path / f"ref_{kappa}"
-        s = run("default", out=ref, overrides={**FIXED, "cahn_hilliard.kappa": kappa}, progress=False)
+        s = run("spinodal_demo", out=ref, overrides={**FIXED, "cahn_hilliard.kappa": kappa}, progress=False)
         # the sweep's run is the direct run, to the bit
         assert np.array_equal(_last_field(d), _last_field(ref))
         assert r["diagnostics.free_energy"] == s["diagnostics"]["free_energy"]
@@ -88,7 +88,7 @@ def test_sweep_two_runs_then_restart(tmp_path, client):
     for ck in sorted((d1 / "checkpoints").glob("*.h5"))[1:]:
         ck.unlink()  # keep only the step-100 checkpoint
     ref1 = _last_field(d1)
-    rows2 = sweep("default", PARAMS, out, FIXED, client=client)
+    rows2 = sweep("spinodal_demo", PARAMS, out, FIXED, client=client)
     assert [r["status"] for r in rows2] == ["completed", "completed"]
     assert (out / "runs" / rows[0]["run"] / "summary.json").stat().st_mtime_ns == stamps[rows[0]["run"]]
     assert json.loads((d1 / "summary.json").read_text())["status"] == "completed"
@@ -104,7 +104,7 @@ def test_sweep_survives_a_killed_worker(tmp_path, client):
     params = {"cahn_hilliard.kappa": [1.5, 2.5]}
     out = tmp_path / "sw"
     box: dict = {}
-    th = threading.Thread(target=lambda: box.update(rows=sweep("default", params, out, fixed, client=client)))
+    th = threading.Thread(target=lambda: box.update(rows=sweep("spinodal_demo", params, out, fixed, client=client)))
     th.start()
     killed = None
     t0 = time.time()
@@ -125,14 +125,14 @@ def test_sweep_survives_a_killed_worker(tmp_path, client):
     assert [r["status"] for r in rows] == ["completed", "completed"]
     for r, kappa in zip(rows, params["cahn_hilliard.kappa"]):
         ref = tmp_path / f"ref_{kappa}"
-        run("default", out=ref, overrides={**fixed, "cahn_hilliard.kappa": kappa}, progress=False)
+        run("spinodal_demo", out=ref, overrides={**fixed, "cahn_hilliard.kappa": kappa}, progress=False)
         assert np.array_equal(_last_field(out / "runs" / r["run"]), _last_field(ref))
 
 
 def test_cli_sweep_bad_param(tmp_path, capsys):
     from mesosteel.cli import main
 
-    rc = main(["sweep", "default", "--param", "cahn_hilliard.kappa=-1,2", "--out", str(tmp_path / "x"),
+    rc = main(["sweep", "spinodal_demo", "--param", "cahn_hilliard.kappa=-1,2", "--out", str(tmp_path / "x"),
                "--set", "grid.shape=[8,8]"])
     err = capsys.readouterr().err
     assert rc == 2 and "kappa" in err and err.count("\n") == 1

@@ -33,6 +33,12 @@ _LABELS = {"variant": "variant", "plate_id": "plate", "sheaf": "sheaf", "parent_
 _BACKGROUND = "white"
 
 
+class RenderError(MesosteelError):
+    """A run or an option that ``render`` cannot draw (bad input: exit code 2)."""
+
+    exit_code = 2
+
+
 @dataclass
 class Mesh:
     """A triangle mesh: ``verts`` (n, 3) in the frame's length unit, ``faces`` (m, 3)."""
@@ -150,19 +156,19 @@ def open_run(run_dir, step: int | None = None) -> RunFrame:
     run_dir = Path(run_dir)
     files = list_outputs(run_dir)
     if not files:
-        raise MesosteelError(f"{run_dir}: no outputs (fields/*.h5); is it the --out DIR of a run?")
+        raise RenderError(f"{run_dir}: no outputs (fields/*.h5); is it the --out DIR of a run?")
     if files[0].parent.name != "fields":
-        raise MesosteelError(f"{run_dir}: a particle run; render draws grid runs, use `mesosteel plot {run_dir}`")
+        raise RenderError(f"{run_dir}: a particle run; render draws grid runs, use `mesosteel plot {run_dir}`")
     path = files[-1]
     if step is not None:
         match = [f for f in files if int(f.stem.split("_")[-1]) == step]
         if not match:
-            raise MesosteelError(f"--step {step}: no output at that step; outputs are at steps "
+            raise RenderError(f"--step {step}: no output at that step; outputs are at steps "
                                  + ", ".join(str(int(f.stem.split("_")[-1])) for f in files))
         path = match[0]
     frame, st, time = load_frame(path)
     if len(frame.shape) != 3:
-        raise MesosteelError(f"{run_dir}: a 2D run; render draws 3D grids, use `mesosteel plot {run_dir}` for 2D")
+        raise RenderError(f"{run_dir}: a 2D run; render draws 3D grids, use `mesosteel plot {run_dir}` for 2D")
     summary = run_dir / "summary.json"
     s = json.loads(summary.read_text()) if summary.is_file() else {}
     table, word = _read_table(run_dir)
@@ -359,16 +365,16 @@ def parse_slice(text: str | None, shape, phi: np.ndarray | None) -> tuple[int, i
     text = (text or "z").strip().lower()
     name, _, idx = text.partition("=")
     if name not in ("x", "y", "z"):
-        raise MesosteelError(f"--slice {text}: give an axis x, y or z, optionally =INDEX (e.g. z=16)")
+        raise RenderError(f"--slice {text}: give an axis x, y or z, optionally =INDEX (e.g. z=16)")
     axis = "xyz".index(name)
     if not idx:
         return axis, densest_plane(phi, axis) if phi is not None else shape[axis] // 2
     try:
         index = int(idx)
     except ValueError:
-        raise MesosteelError(f"--slice {text}: the index must be an integer (e.g. z=16)") from None
+        raise RenderError(f"--slice {text}: the index must be an integer (e.g. z=16)") from None
     if not 0 <= index < shape[axis]:
-        raise MesosteelError(f"--slice {text}: index out of the grid (0..{shape[axis] - 1})")
+        raise RenderError(f"--slice {text}: index out of the grid (0..{shape[axis] - 1})")
     return axis, index
 
 
@@ -382,7 +388,7 @@ def render_run(run_dir, *, step: int | None = None, colour_by: str | None = None
     rf = open_run(run_dir, step)
     frame = rf.frame
     if field not in frame.fields:
-        raise MesosteelError(f"--field {field}: not in this run's outputs; choose one of {', '.join(frame.fields)}")
+        raise RenderError(f"--field {field}: not in this run's outputs; choose one of {', '.join(frame.fields)}")
     choices = rf.colourings()
     colour_by = "plate" if colour_by == "subunit" else colour_by
     if colour_by is None:
@@ -393,7 +399,7 @@ def render_run(run_dir, *, step: int | None = None, colour_by: str | None = None
         wanted = [None]
     elif colour_by not in choices:
         have = ", ".join(choices + ["none"]) if choices else "none (this run carries no plate ids)"
-        raise MesosteelError(f"--colour-by {colour_by}: not available for this run; choose one of {have}")
+        raise RenderError(f"--colour-by {colour_by}: not available for this run; choose one of {have}")
     else:
         wanted = [colour_by]
     folder = Path(out) if out else rf.run_dir / "render"
