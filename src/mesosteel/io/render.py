@@ -73,7 +73,8 @@ def isosurface(frame: GridFrame, field: str = "phi", level: float = 0.5, step_si
                                                    allow_degenerate=False)
     origin = np.asarray(frame.origin or (0.0,) * 3, dtype=float)
     verts = verts - 0.5 * dx + origin  # padded index 1 is cell 0, centre at ½ Δ
-    return Mesh(verts, faces.astype(np.int64))
+    # wound so that the right-hand normal points out (to lower values), as shading expects
+    return Mesh(verts, np.ascontiguousarray(faces[:, ::-1], dtype=np.int64))
 
 
 def boundary_indicator(grain_id: np.ndarray) -> np.ndarray:
@@ -195,6 +196,14 @@ def _palette(n: int) -> np.ndarray:
     return base[order][np.arange(n) % len(order)]
 
 
+def _light(elev: float, azim: float):
+    """A light above and to the left of the viewer (matplotlib's azimuth counts clockwise
+    from +y, the view's anticlockwise from +x)."""
+    from matplotlib.colors import LightSource
+
+    return LightSource(azdeg=90.0 - (azim + 40.0), altdeg=min(elev + 35.0, 85.0))
+
+
 def _draw_box(ax, shape) -> None:
     nx, ny, nz = shape
     for a in (0, nx):
@@ -225,7 +234,6 @@ def render_isosurface(path: Path, rf: RunFrame, colour_by: str | None, *, field:
     """One PNG of the ``level`` isosurface of ``field``, faces coloured by ``colour_by``
     (None: one colour), the interior grain boundaries translucent grey, the domain box and,
     if given, the outline of the slice ``(axis, index)``. Returns the path and the mesh."""
-    from matplotlib.colors import LightSource
     from matplotlib.patches import Patch
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -274,7 +282,7 @@ def render_isosurface(path: Path, rf: RunFrame, colour_by: str | None, *, field:
     if len(allp):
         face = np.concatenate(rgba)
         coll = Poly3DCollection(allp, facecolors=face, edgecolors=face, linewidths=0.0, shade=True,
-                                lightsource=LightSource(azdeg=azim + 135.0, altdeg=45.0))
+                                lightsource=_light(elev, azim))
         ax.add_collection3d(coll)
     _draw_box(ax, shape)
     if slice_plane is not None:
@@ -299,10 +307,10 @@ def render_isosurface(path: Path, rf: RunFrame, colour_by: str | None, *, field:
     tu = f" {rf.time_unit}" if rf.time_unit else ""
     ax.set_title(f"{what}\nstep {rf.step}, t = {rf.time:.4g}{tu}, {shape[0]}×{shape[1]}×{shape[2]} cells, {cell}",
                  fontsize=9)
+    ncol = 1 if len(legend) <= 13 else 2
     if legend:
-        ax.legend(handles=legend, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, frameon=False,
-                  ncol=1 if len(legend) <= 13 else 2)
-    fig.subplots_adjust(left=0.0, right=0.78 if legend else 0.98, bottom=0.02, top=0.92)
+        ax.legend(handles=legend, loc="upper left", bbox_to_anchor=(1.06, 1.0), fontsize=7, frameon=False, ncol=ncol)
+    fig.subplots_adjust(left=0.0, right=(0.78 if ncol == 1 else 0.66) if legend else 0.98, bottom=0.02, top=0.92)
     with atomic_write(path) as tmp:
         fig.savefig(tmp, format="png", facecolor=fig.get_facecolor())
     plt.close(fig)
@@ -380,7 +388,7 @@ def parse_slice(text: str | None, shape, phi: np.ndarray | None) -> tuple[int, i
 
 def render_run(run_dir, *, step: int | None = None, colour_by: str | None = None, out=None,
                elev: float = 25.0, azim: float = -60.0, field: str = "phi", level: float = 0.5,
-               slice_spec: str | None = None, carbon: str = "c") -> list[Path]:
+               slice_spec: str | None = None, carbon: str = "c", dpi: int = 120) -> list[Path]:
     """Write the 3D pictures of one output of ``run_dir`` into ``out`` (default
     ``DIR/render/``): ``FIELD_COLOUR_STEP.png`` per colouring (``colour_by``: a
     :data:`COLOUR_COLUMNS` key, ``"all"``, or None for the run's first: sheaf for bainite,
@@ -408,17 +416,17 @@ def render_run(run_dir, *, step: int | None = None, colour_by: str | None = None
     written = []
     for cb in wanted:
         p, _ = render_isosurface(folder / f"{field}_{cb or 'plain'}_{rf.step:08d}.png", rf, cb, field=field,
-                                 level=level, elev=elev, azim=azim, slice_plane=plane)
+                                 level=level, elev=elev, azim=azim, slice_plane=plane, dpi=dpi)
         written.append(p)
     if has_c:
-        written.append(render_slice(folder / f"{carbon}_slice_{rf.step:08d}.png", rf, carbon, *plane))
+        written.append(render_slice(folder / f"{carbon}_slice_{rf.step:08d}.png", rf, carbon, *plane, dpi=dpi))
     return written
 
 
 # ----------------------------------------------------------------------------------------
 def _cmd_render(args) -> int:
     paths = render_run(args.dir, step=args.step, colour_by=args.colour_by, out=args.out, elev=args.elev,
-                       azim=args.azim, field=args.field, level=args.level, slice_spec=args.slice)
+                       azim=args.azim, field=args.field, level=args.level, slice_spec=args.slice, dpi=args.dpi)
     for p in paths:
         print(f"wrote {p}")
     return 0
@@ -441,4 +449,5 @@ def register(subparsers) -> None:
     r.add_argument("--level", type=float, default=0.5, help="isosurface level (default 0.5)")
     r.add_argument("--slice", metavar="AXIS[=INDEX]",
                    help="carbon slice plane, e.g. z or z=16 (default: the z plane with the most phi > 0.5)")
+    r.add_argument("--dpi", type=int, default=120, help="resolution of the PNGs (default 120)")
     r.set_defaults(func=_cmd_render)
