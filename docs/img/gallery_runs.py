@@ -3,9 +3,11 @@ given here (``--set`` overrides of the case file), run with ``mesosteel.run`` an
 ``mesosteel render``. Minutes on 2 cores for all of them.
 
     PYTHONPATH=src python3 docs/img/gallery_runs.py OUTDIR [case ...]
+    PYTHONPATH=src python3 docs/img/gallery_runs.py OUTDIR --render-only [case ...]
 
 Writes docs/img/gallery/<case>.png (and <case>-carbon.png for bainite) and appends one JSON
 line per run (overrides, wall time, load, the run's summary figures) to OUTDIR/gallery.jsonl.
+``--render-only`` draws the runs already in OUTDIR again.
 """
 from __future__ import annotations
 
@@ -25,14 +27,14 @@ from mesosteel.io.render import render_run  # noqa: E402
 
 #: case -> (overrides, colour-by, view (elev, azim))
 RUNS = {
-    "martensite_single_plate": ({"run.steps": 1000}, "variant", (20, -50)),
+    "martensite_single_plate": ({"run.steps": 450}, "variant", (20, -50)),
     "martensite_24_variants": ({}, "variant", (30, -60)),
     "martensite_24_variants_stress": ({}, "variant", (30, -60)),
     "martensite_two_grains": ({"grid.shape": [100, 100, 100], "run.steps": 1000}, "grain", (25, -20)),
     "martensite_boundary_nuclei": ({"run.steps": 1000}, "variant", (25, -60)),
-    "martensite_stress_none": ({"grid.shape": [64, 64, 64], "run.steps": 600}, "variant", (20, -50)),
-    "martensite_stress_biaxial": ({"grid.shape": [64, 64, 64], "run.steps": 600}, "variant", (20, -50)),
-    "martensite_stress_hydrostatic": ({"grid.shape": [64, 64, 64], "run.steps": 600}, "variant", (20, -50)),
+    "martensite_stress_none": ({"grid.shape": [64, 64, 64], "run.steps": 250}, "variant", (20, -50)),
+    "martensite_stress_biaxial": ({"grid.shape": [64, 64, 64], "run.steps": 250}, "variant", (20, -50)),
+    "martensite_stress_hydrostatic": ({"grid.shape": [64, 64, 64], "run.steps": 250}, "variant", (20, -50)),
     "bainite_single_subunit": ({"grid.shape": [64, 64, 64], "run.steps": 1500}, "subunit", (20, -50)),
     "bainite_appendix_e": ({"grid.shape": [40, 40, 40], "run.steps": 6000, "subunits.lifetime_steps": 2000,
                             "autocatalysis.every": 200}, "subunit", (25, -60)),
@@ -48,8 +50,18 @@ KEYS = ("martensite_fraction", "n_plates", "n_plates_grown", "mean_measured_aspe
         "autocatalytic_nuclei", "steps", "wall_time_s")
 
 
+def draw(name: str, outdir: Path) -> None:
+    _, colour, (elev, azim) = RUNS[name]
+    pics = render_run(outdir / name, colour_by=colour, out=outdir / name / "render", elev=elev, azim=azim,
+                      dpi=100)
+    IMG.mkdir(parents=True, exist_ok=True)
+    shutil.copy(pics[0], IMG / f"{name}.png")
+    if len(pics) > 1:
+        shutil.copy(pics[-1], IMG / f"{name}-carbon.png")
+
+
 def one(name: str, outdir: Path) -> dict:
-    over, colour, (elev, azim) = RUNS[name]
+    over, colour, _ = RUNS[name]
     steps = over.get("run.steps")
     run_over = {**over, "run.previews": "none"}
     if steps:
@@ -58,12 +70,7 @@ def one(name: str, outdir: Path) -> dict:
     t0 = time.time()
     s = mesosteel.run(name, out=outdir / name, overrides=run_over, force=True, progress=False)
     wall = time.time() - t0
-    pics = render_run(outdir / name, colour_by=colour, out=outdir / name / "render", elev=elev, azim=azim,
-                      dpi=100)
-    IMG.mkdir(parents=True, exist_ok=True)
-    shutil.copy(pics[0], IMG / f"{name}.png")
-    if len(pics) > 1:
-        shutil.copy(pics[-1], IMG / f"{name}-carbon.png")
+    draw(name, outdir)
     return {"case": name, "overrides": over, "colour_by": colour, "wall_s": round(wall, 1),
             "load_1min_at_start": round(load, 2), "load_1min_at_end": round(os.getloadavg()[0], 2),
             **{k: s[k] for k in KEYS if k in s}}
@@ -71,9 +78,13 @@ def one(name: str, outdir: Path) -> dict:
 
 def main() -> None:
     outdir = Path(sys.argv[1])
-    names = sys.argv[2:] or list(RUNS)
+    only = "--render-only" in sys.argv[2:]
+    names = [a for a in sys.argv[2:] if a != "--render-only"] or list(RUNS)
     outdir.mkdir(parents=True, exist_ok=True)
     for name in names:
+        if only:
+            draw(name, outdir)
+            continue
         row = one(name, outdir)
         print(json.dumps(row), flush=True)
         with (outdir / "gallery.jsonl").open("a") as f:

@@ -192,7 +192,8 @@ def _palette(n: int) -> np.ndarray:
     import matplotlib
 
     base = np.vstack([matplotlib.colormaps[c](np.arange(20)) for c in ("tab20", "tab20b")])
-    order = np.r_[0:20:2, 1:20:2, 20:40]  # the saturated half of tab20 first
+    # the saturated half of tab20 first; not its greys (14, 15), the grain boundaries' colour
+    order = np.r_[0:14:2, 16:20:2, 1:14:2, 17:20:2, 20:40]
     return base[order][np.arange(n) % len(order)]
 
 
