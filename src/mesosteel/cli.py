@@ -14,7 +14,7 @@ from pathlib import Path
 from .errors import CaseError, MesosteelError
 
 #: areas that add their own subcommands through ``register(subparsers)``
-_AREA_CLIS = ("mesosteel.thermo.cli", "mesosteel.sph.cli", "mesosteel.parallel.cli", "mesosteel.io.render")
+_AREA_CLIS = ("mesosteel.thermo.cli", "mesosteel.parallel.cli", "mesosteel.io.render")
 
 
 def _launch_ranks(args) -> int:

@@ -151,7 +151,7 @@ def test_sweep_survives_a_killed_worker(tmp_path, client):
 def test_cli_sweep_bad_param(tmp_path, capsys):
     from mesosteel.cli import main
 
-    rc = main(["sweep", "default", "--param", "cahn_hilliard.kappa=-1,2", "--out", str(tmp_path / "x"),
+    rc = main(["sweep", "pfhub_bm1a", "--param", "cahn_hilliard.kappa=-1,2", "--out", str(tmp_path / "x"),
                "--set", "grid.shape=[8,8]"])
     err = capsys.readouterr().err
     assert rc == 2 and "kappa" in err and err.count("\n") == 1
