@@ -188,3 +188,20 @@ def test_end_time_sets_steps_and_ends_exactly_there(tmp_path, small_ch):
     n = int(np.ceil(0.1 / free["dt"]))
     assert s["steps"] == n and s["dt"] == pytest.approx(0.1 / n, rel=1e-15) and s["dt"] <= free["dt"]
     assert s["time"] == pytest.approx(0.1, rel=1e-12)
+
+
+def test_progress_says_kernels_compile_until_the_first_steps_are_done():
+    """A first run compiles for minutes: the bar says so, then shows the case and the rate
+    counted from the end of the first chunk."""
+    from mesosteel.driver import _Progress
+
+    bar = _Progress(True, total=100, start=0, label="case")
+    try:
+        desc = bar._p.tasks[0].description
+        assert "compiling kernels" in desc and "first run" in desc
+        bar.update(10)
+        assert bar._p.tasks[0].description == "case"
+        bar.update(20)
+        assert bar._p.tasks[0].fields["rate"] != "-"
+    finally:
+        bar.close()
