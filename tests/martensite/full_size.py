@@ -107,7 +107,8 @@ def part_stencil(out):
 
 
 def part_stress24(out):
-    case = load_case(CASES / "martensite_24_variants_stress.toml", ["grid.shape=[128,96,64]", "run.steps=250"])
+    case = load_case(CASES / "martensite_24_variants_stress.toml", ["grid.shape=[128,96,64]", "run.steps=250",
+                                                                   "stress.sigma_Pa=[[0,0,0],[0,0,0],[0,0,1e9]]"])
     m = get_model_class("martensite")(case)
     m.advance(case.run.steps)
     t = m.plates()
