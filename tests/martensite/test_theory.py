@@ -86,3 +86,22 @@ def test_aspect_ratio_at_400C_thesis_numbers():
     # rounded) give c/a = 0.0244 and 0.019 (printed to 3 and 2 significant digits)
     assert round(aspect_ratio(-1.8e9, 67e9), 4) == 0.0244
     assert round(aspect_ratio(-1.4e9, 67e9), 3) == 0.019
+
+
+@pytest.mark.parametrize("axis, grow, favourable_growing", [((1, 1, 0), 16, 12), ((0, 0, 1), 16, 0)])
+def test_app_d_fig_12_counts_from_the_closed_form(axis, grow, favourable_growing):
+    """1 GPa uniaxial, τ resolved on the habit plane, c/a per variant (Eq. D-28): a variant
+    can grow when its habit-plane coefficient is negative. Along <110> this gives the
+    thesis' 16 growing, 12 of them favourable (U = σ_N + 2τ > 0); along a cube axis none of
+    the 16 is favourable."""
+    from mesosteel.crystal.correspondence import sample_frame_operator
+    from mesosteel.pf import martensite_theory as th
+
+    K, mu = -3.6e9, 72e9
+    A = sample_frame_operator(np.eye(3), correspondence_matrix("Fe-30Ni-0.3C")[None] @ cube_rotations())
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    sN, tau = th.resolved_stress(A, 1e9 * np.outer(a, a), "resolved_shear")
+    can_grow = np.array([th.plate_coefficients(K, mu, th.aspect_ratio(K, mu, sigma_N_Pa=s, tau_Pa=t),
+                                               sigma_N_Pa=s, tau_Pa=t)[0] < 0 for s, t in zip(sN, tau)])
+    fav = th.interaction_energy(sN, tau) > 0
+    assert can_grow.sum() == grow and (can_grow & fav).sum() == favourable_growing
