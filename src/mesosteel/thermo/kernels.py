@@ -153,6 +153,16 @@ def _magnetic(P, y, T):
 
 # ------------------------------------------------------------------ formula-unit energy
 @njit(**_JIT)
+def _xlogx(y):
+    """(y ln y, ln y, 1/y), with the limits (0, −inf, inf) at y = 0 written out so that the
+    same code runs under NUMBA_DISABLE_JIT=1 (plain Python raises on log(0) and 1/0)."""
+    if y > 0.0:
+        ly = math.log(y)
+        return y * ly, ly, 1.0 / y
+    return 0.0, -math.inf, math.inf
+
+
+@njit(**_JIT)
 def _gf(bRT, g0, g1, l0, l1, l2, y):
     """G_f(y) = (1−y)G0 + yG1 + bRT[y ln y + (1−y)ln(1−y)] + y(1−y)ΣL_k(2y−1)^k, derivatives."""
     yv = 1.0 - y
@@ -161,23 +171,9 @@ def _gf(bRT, g0, g1, l0, l1, l2, y):
     S = l0 + s * (l1 + s * l2)
     dS = l1 + 2.0 * s * l2
     d2S = 2.0 * l2
-    # y ln y -> 0 at y = 0; ln 0 = -inf and 1/0 = inf written out so that the same code
-    # runs under NUMBA_DISABLE_JIT=1 (plain Python raises on log(0) and 1/0)
-    ent = 0.0
-    if y > 0.0:
-        ly = math.log(y)
-        iy = 1.0 / y
-        ent += y * ly
-    else:
-        ly = -math.inf
-        iy = math.inf
-    if yv > 0.0:
-        lyv = math.log(yv)
-        iyv = 1.0 / yv
-        ent += yv * lyv
-    else:
-        lyv = -math.inf
-        iyv = math.inf
+    e1, ly, iy = _xlogx(y)
+    e2, lyv, iyv = _xlogx(yv)
+    ent = e1 + e2
     gf = yv * g0 + y * g1 + bRT * ent + q * S
     dgf = g1 - g0 + bRT * (ly - lyv) - s * S + 2.0 * q * dS
     d2gf = bRT * (iy + iyv) - 2.0 * S - 4.0 * s * dS + 4.0 * q * d2S

@@ -1,0 +1,307 @@
+"""A multicomponent steel from a TDB: para-equilibrium α/γ thermodynamics (``Steel``).
+
+Owns compositions (wt% or mole fractions, balance Fe), the para-equilibrium kernels of
+ferrite (BCC_A2), austenite (FCC_A1) and cementite for that composition
+(:mod:`mesosteel.thermo.paraeq`), and what a steel user asks first: T0, T0′, the
+para-equilibrium α/γ boundaries, the parallel-tangent nucleation driving force, Bs and Ms
+(the criteria themselves live in :mod:`mesosteel.thermo.transform`).
+
+Bases as for binary Fe–C (:mod:`mesosteel.thermo.fec`): G per mole of atoms, μ_C per mole of
+carbon, μ_M per mole of substitutional atoms, x the carbon mole fraction, T in K. Only carbon
+moves (para-equilibrium): the ratios of the substitutional elements are those of the steel.
+
+>>> s = Steel("C=0.79,Si=1.59,Mn=1.94,Cr=1.33,Mo=0.30,V=0.02", unit="wt%")   # doctest: +SKIP
+>>> s.t0_temperature(s.x_c, stored_energy=400.0)                             # doctest: +SKIP
+"""
+from __future__ import annotations
+
+import math
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import paraeq as pe
+from .constants import BAINITE_STORED_ENERGY
+from .tdb import STEEL_ELEMENTS, TDBError, steel_tdb, summary
+
+#: The default database: the steel subset of LibreCalphad's MF Steel shipped with the package.
+DEFAULT_TDB = "mf-steel-steel.tdb"
+ALPHA, GAMMA = "BCC_A2", "FCC_A1"
+CEMENTITE_NAMES = ("CEMENTITE_D011", "CEMENTITE")
+_ZLO = math.log(1e-250)
+
+
+def default_tdb() -> Path:
+    return Path(str(resources.files("mesosteel.thermo") / "data" / DEFAULT_TDB))
+
+
+def parse_composition(text: str | dict) -> dict[str, float]:
+    """``"C=0.79,Si=1.59"`` or a dict → {ELEMENT: value} (upper-case symbols)."""
+    if isinstance(text, dict):
+        items = text.items()
+    else:
+        items = []
+        for part in str(text).replace(";", ",").split(","):
+            if not part.strip():
+                continue
+            if "=" not in part:
+                raise TDBError(f"--composition: {part.strip()!r} is not ELEMENT=VALUE")
+            k, v = part.split("=", 1)
+            items.append((k, v))
+    out: dict[str, float] = {}
+    for k, v in items:
+        el = str(k).strip().upper()
+        try:
+            val = float(v)
+        except (TypeError, ValueError):
+            raise TDBError(f"--composition: {el}={v!r} is not a number") from None
+        if not math.isfinite(val) or val < 0:
+            raise TDBError(f"--composition: {el}={v} must be a finite number >= 0")
+        out[el] = out.get(el, 0.0) + val
+    return out
+
+
+class Steel:
+    """A steel of fixed substitutional composition, carbon free to move (para-equilibrium).
+
+    Parameters
+    ----------
+    composition
+        ``"C=0.79,Si=1.59,Mn=1.94"`` or ``{"C": 0.79, ...}``; Fe is the balance.
+    unit
+        ``"wt%"`` (mass percent) or ``"mole"`` (mole fractions).
+    tdb
+        TDB file; ``None``: the shipped steel subset of MF Steel. A large database is reduced
+        to its steel subset once (:func:`mesosteel.thermo.tdb.steel_tdb`).
+
+    Attributes
+    ----------
+    x : dict
+        Mole fractions of every element (Fe included).
+    x_c : float
+        Carbon mole fraction of the steel.
+    alpha, gamma : numpy.ndarray
+        Packed kernel vectors of ferrite and austenite (:func:`mesosteel.thermo.paraeq.g_mu_d2`).
+    cementite : numpy.ndarray or None
+        The same for cementite where the database has it (``cementite_error`` says why not).
+    """
+
+    def __init__(self, composition, unit: str = "wt%", tdb: str | Path | None = None):
+        self.tdb_path = default_tdb() if tdb is None else steel_tdb(tdb, STEEL_ELEMENTS)
+        try:
+            self.db_summary = summary(self.tdb_path)
+        except TDBError as err:  # name the user's file, not its cached subset
+            raise TDBError(str(err).replace(str(self.tdb_path), str(tdb))) from None
+        comp = parse_composition(composition)
+        known = set(self.db_summary["elements"])
+        unknown = sorted(set(comp) - known)
+        if unknown:
+            raise TDBError(f"--composition: element {', '.join(unknown)} is not in the TDB "
+                           f"{Path(self.tdb_path).name} (it has {', '.join(sorted(known))})")
+        unit = unit.lower().replace(" ", "")
+        if unit in ("wt%", "wt", "mass%"):
+            total = sum(v for k, v in comp.items() if k != "FE")
+            if total >= 100.0:
+                raise TDBError(f"--composition: alloying elements sum to {total:g} wt% (must be < 100)")
+            comp.setdefault("FE", 0.0)
+            comp["FE"] = 100.0 - total
+            m = self.db_summary["masses"]
+            moles = {k: v / m[k] for k, v in comp.items()}
+            s = sum(moles.values())
+            self.x = {k: v / s for k, v in moles.items()}
+        elif unit in ("mole", "mol", "x", "molefraction"):
+            total = sum(v for k, v in comp.items() if k != "FE")
+            if total >= 1.0:
+                raise TDBError(f"--composition: mole fractions sum to {total:g} (must be < 1)")
+            comp["FE"] = 1.0 - total
+            self.x = comp
+        else:
+            raise TDBError(f"--unit {unit!r}: use wt% or mole")
+        self.x = {k: float(v) for k, v in self.x.items() if v > 0 or k == "C"}
+        self.x.setdefault("C", 0.0)
+        self.x_c = self.x["C"]
+        for ph in (ALPHA, GAMMA):
+            if ph not in self.db_summary["phases"]:
+                raise TDBError(f"--tdb {Path(self.tdb_path).name}: phase {ph} is missing")
+        self.packed = {}
+        for ph in (ALPHA, GAMMA):
+            self.packed[ph] = self._pack(ph)
+        self.alpha, self.gamma = self.packed[ALPHA], self.packed[GAMMA]
+        self.cementite, self.cementite_error = None, None
+        cem = next((c for c in CEMENTITE_NAMES if c in self.db_summary["phases"]), None)
+        if cem is None:
+            self.cementite_error = "the TDB has no cementite phase"
+        else:
+            try:
+                self.cementite = self.packed["CEMENTITE"] = self._pack(cem)
+            except TDBError as err:
+                self.cementite_error = str(err)
+
+    def _pack(self, phase: str) -> np.ndarray:
+        els = [e for e in self.x if e != "C"]
+        tpl = pe.template(self.tdb_path, phase, sorted(set(els)))
+        return pe.pack(tpl, {e: v for e, v in self.x.items() if e != "C"})
+
+    # ------------------------------------------------------------------ properties
+    def phase(self, phase: str) -> np.ndarray:
+        key = phase.upper()
+        key = {"ALPHA": ALPHA, "FERRITE": ALPHA, "BCC": ALPHA, "GAMMA": GAMMA, "AUSTENITE": GAMMA,
+               "FCC": GAMMA, "CEM": "CEMENTITE"}.get(key, key)
+        if key == "CEMENTITE" and self.cementite is None:
+            raise TDBError(f"cementite: {self.cementite_error}")
+        if key not in self.packed:
+            raise TDBError(f"unknown phase {phase!r}: use BCC_A2, FCC_A1 or CEMENTITE")
+        return self.packed[key]
+
+    def properties(self, phase: str, x, T):
+        """(G_m, μ_M, μ_C, d²G_m/dx²) arrays of a phase at carbon mole fraction x and T [K]."""
+        P = self.phase(phase)
+        xa, Ta = np.broadcast_arrays(np.asarray(x, float), np.asarray(T, float))
+        xf = np.ascontiguousarray(xa, dtype=float).ravel()
+        Tf = np.ascontiguousarray(Ta, dtype=float).ravel()
+        if np.any(Tf <= 0) or not np.all(np.isfinite(Tf)):
+            raise ValueError("temperature T must be finite and > 0 K")
+        xmax = P[pe.H_B] / (P[pe.H_A] + P[pe.H_B])
+        if np.any(xf < 0) or np.any(xf >= xmax):
+            raise ValueError(f"x must lie in [0, {xmax:g}) for {phase}")
+        out = np.empty((4, xf.size))
+        pe.eval_arrays(P, xf, Tf, out)
+        res = out.reshape((4,) + xa.shape)
+        return tuple(float(r) if r.ndim == 0 else r for r in res)
+
+    def gibbs(self, phase, x, T):
+        """G_m [J per mole of atoms]."""
+        return self.properties(phase, x, T)[0]
+
+    def mu_c(self, phase, x, T):
+        """Carbon chemical potential μ_C [J/mol]."""
+        return self.properties(phase, x, T)[2]
+
+    def d2gibbs(self, phase, x, T):
+        """d²G_m/dx_C² [J/mol of atoms] at fixed substitutional ratios."""
+        return self.properties(phase, x, T)[3]
+
+    def delta_g(self, x, T):
+        """G_α − G_γ at the same composition [J per mole of atoms] (a diffusionless change)."""
+        return self.gibbs(ALPHA, x, T) - self.gibbs(GAMMA, x, T)
+
+    # ------------------------------------------------------------------ scalar helpers
+    def _dg(self, x: float, T: float) -> float:
+        ga = pe.g_mu_d2(self.alpha, x, T)[0]
+        gg = pe.g_mu_d2(self.gamma, x, T)[0]
+        return ga - gg
+
+    def _x_at_mu(self, P, muc: float, T: float) -> float:
+        """x of a phase with μ_C = muc (μ_C rises monotonically with x)."""
+        a, b = P[pe.H_A], P[pe.H_B]
+        zhi = math.log(0.999999)
+        f = lambda z: pe.g_mu_d2(P, b * math.exp(z) / (a + b * math.exp(z)), T)[2] - muc
+        fl, fh = f(_ZLO), f(zhi)
+        if not fl < 0 < fh:
+            return math.nan
+        z = brentq(f, _ZLO, zhi, xtol=1e-15, rtol=1e-15, maxiter=300)
+        y = math.exp(z)
+        return b * y / (a + b * y)
+
+    def _x_at_slope(self, P, slope: float, T: float) -> float:
+        """x of a phase with dG_m/dx = μ_C − μ_M = slope (convex phase: monotonic)."""
+        a, b = P[pe.H_A], P[pe.H_B]
+        zhi = math.log(0.999999)
+
+        def f(z):
+            y = math.exp(z)
+            g, mm, mc, d2 = pe.g_mu_d2(P, b * y / (a + b * y), T)
+            return mc - mm - slope
+
+        fl, fh = f(_ZLO), f(zhi)
+        if not fl < 0 < fh:
+            return math.nan
+        y = math.exp(brentq(f, _ZLO, zhi, xtol=1e-15, rtol=1e-15, maxiter=300))
+        return b * y / (a + b * y)
+
+    # ------------------------------------------------------------------ T0, T0', PE, ΔG_m
+    def t0(self, T, stored_energy: float = 0.0):
+        """Carbon mole fraction x_T0 with G_α(x) + E = G_γ(x) at T [K] (E: J/mol; 400 → T0′)."""
+        Ta = np.atleast_1d(np.asarray(T, float))
+        out = np.full(Ta.size, math.nan)
+        xmax = math.log(0.2)
+        for i, t in enumerate(Ta.ravel()):
+            f = lambda z: self._dg(math.exp(z), t) + stored_energy
+            zl = math.log(1e-8)
+            if f(zl) * f(xmax) < 0:
+                out[i] = math.exp(brentq(f, zl, xmax, xtol=1e-14, rtol=1e-14))
+        out = out.reshape(np.shape(T))
+        return float(out) if out.ndim == 0 else out
+
+    def t0_temperature(self, x=None, stored_energy: float = 0.0, T_low: float = 200.0,
+                       T_high: float = 1300.0):
+        """T0 (or T0′ with stored_energy = 400 J/mol) [K] at carbon mole fraction x
+        (default the steel's); NaN if ΔG + E does not change sign in [T_low, T_high]."""
+        xs = np.atleast_1d(np.asarray(self.x_c if x is None else x, float))
+        out = np.full(xs.size, math.nan)
+        for i, xi in enumerate(xs.ravel()):
+            f = lambda t: self._dg(xi, t) + stored_energy
+            if f(T_low) * f(T_high) < 0:
+                out[i] = brentq(f, T_low, T_high, xtol=1e-10, rtol=1e-14)
+        out = out.reshape(np.shape(self.x_c if x is None else x))
+        return float(out) if out.ndim == 0 else out
+
+    def pe_boundaries(self, T):
+        """Para-equilibrium α/γ boundaries (x_α, x_γ) at T [K]: common tangent in carbon at
+        fixed substitutional ratios (equal μ_C and equal μ_M); NaN outside the α+γ field."""
+        Ta = np.atleast_1d(np.asarray(T, float))
+        xa = np.full(Ta.size, math.nan)
+        xg = np.full(Ta.size, math.nan)
+        for i, t in enumerate(Ta.ravel()):
+            def h(z):
+                x2 = math.exp(z)
+                g2, m2, c2, _ = pe.g_mu_d2(self.gamma, x2, t)
+                x1 = self._x_at_mu(self.alpha, c2, t)
+                return pe.g_mu_d2(self.alpha, x1, t)[1] - m2
+
+            zl, zh = math.log(1e-9), math.log(0.3)
+            try:
+                hl, hh = h(zl), h(zh)
+            except ValueError:
+                continue
+            if np.isfinite(hl) and np.isfinite(hh) and hl * hh < 0:
+                z = brentq(h, zl, zh, xtol=1e-14, rtol=1e-14, maxiter=200)
+                xg[i] = math.exp(z)
+                xa[i] = self._x_at_mu(self.alpha, pe.g_mu_d2(self.gamma, xg[i], t)[2], t)
+        shape = np.shape(T)
+        xa, xg = xa.reshape(shape), xg.reshape(shape)
+        return (float(xa), float(xg)) if xa.ndim == 0 else (xa, xg)
+
+    def nucleation_driving_force(self, x=None, T=700.0):
+        """Parallel-tangent driving force (ΔG_m [J/mol of atoms], x_n) for ferrite nucleating in
+        austenite of carbon x (default the steel's): dG_α/dx(x_n) = dG_γ/dx(x), ΔG_m =
+        μ_M^α(x_n) − μ_M^γ(x) (para-equilibrium: the substitutional ratio is kept)."""
+        xs, Ts = np.broadcast_arrays(np.asarray(self.x_c if x is None else x, float), np.asarray(T, float))
+        dg = np.full(xs.size, math.nan)
+        xn = np.full(xs.size, math.nan)
+        for i, (xi, t) in enumerate(zip(xs.ravel(), Ts.ravel())):
+            g, mm, mc, _ = pe.g_mu_d2(self.gamma, float(xi), float(t))
+            n = self._x_at_slope(self.alpha, mc - mm, float(t))
+            if math.isfinite(n):
+                xn[i] = n
+                dg[i] = pe.g_mu_d2(self.alpha, n, float(t))[1] - mm
+        dg, xn = dg.reshape(xs.shape), xn.reshape(xs.shape)
+        return (float(dg), float(xn)) if dg.ndim == 0 else (dg, xn)
+
+    def bainite_start(self, stored_energy: float = BAINITE_STORED_ENERGY):
+        """Bs [K] by the thesis' criteria (:func:`mesosteel.thermo.transform.bainite_start`)."""
+        from .transform import bainite_start
+
+        return bainite_start(self, self.x_c, stored_energy=stored_energy)
+
+    def martensite_start(self, model=None):
+        """Ms [K] by the Ghosh–Olson criterion (:func:`mesosteel.thermo.transform.martensite_start`)."""
+        from .transform import martensite_start
+
+        return martensite_start(self, model=model)
+
+    def __repr__(self) -> str:
+        comp = ", ".join(f"{k}={v:.4g}" for k, v in sorted(self.x.items()))
+        return f"Steel(mole fractions: {comp}; {Path(self.tdb_path).name})"
