@@ -140,8 +140,13 @@ class Steel:
                 self.cementite_error = str(err)
 
     def _pack(self, phase: str) -> np.ndarray:
-        els = [e for e in self.x if e != "C"]
-        tpl = pe.template(self.tdb_path, phase, sorted(set(els)))
+        # one template per phase and database, of all its substitutional elements: absent
+        # ones have site fraction 0 and drop out exactly, so every steel reuses the cache
+        els = [e for e in self.db_summary["phases"][phase][0] if e in STEEL_ELEMENTS]
+        try:
+            tpl = pe.template(self.tdb_path, phase, els)
+        except TDBError:  # a defect in another element's part: this steel's elements only
+            tpl = pe.template(self.tdb_path, phase, [e for e in self.x if e != "C"])
         return pe.pack(tpl, {e: v for e, v in self.x.items() if e != "C"})
 
     # ------------------------------------------------------------------ properties
