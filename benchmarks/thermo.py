@@ -27,17 +27,27 @@ from mesosteel.thermo import paraeq as PE
 TDB = Path(__file__).resolve().parents[1] / "tests" / "data" / "FeC_Gustafson1985.tdb"
 
 
-@njit(parallel=True, cache=True)
-def _all_props(Pa, Pg, x, T, out):
-    """out[:, i] = G, μ_C, d²G/dx² of ferrite then austenite at (x[i], T[i])."""
+@njit(parallel=True)
+def _pair_props(pair, Pa, Pg, x, T, out):
+    """out[:, i] = G, μ_C, d²G/dx² of ferrite then austenite at (x[i], T[i]); ``pair`` is a
+    kernel (Pa, Pg, x, T) -> (G, μ_M, μ_C, d²G) of both phases."""
     for i in prange(x.shape[0]):
-        ga, _, mca, d2a, gg, _, mcg, d2g = K.g_mu_d2_pair(Pa, Pg, x[i], T[i])
-        out[0, i] = ga
-        out[1, i] = mca
-        out[2, i] = d2a
-        out[3, i] = gg
-        out[4, i] = mcg
-        out[5, i] = d2g
+        r = pair(Pa, Pg, x[i], T[i])
+        out[0, i] = r[0]
+        out[1, i] = r[2]
+        out[2, i] = r[3]
+        out[3, i] = r[4]
+        out[4, i] = r[6]
+        out[5, i] = r[7]
+
+
+def _all_props(Pa, Pg, x, T, out):
+    _pair_props(K.g_mu_d2_pair, Pa, Pg, x, T, out)
+
+
+def _steel_props(Pa, Pg, x, T, out):
+    """The same six quantities from the para-equilibrium kernels of a steel."""
+    _pair_props(PE.g_mu_d2_pair, Pa, Pg, x, T, out)
 
 
 @njit(parallel=True, cache=True)
@@ -45,19 +55,6 @@ def _all_props_fixed_T(Qa, Pa, Qg, Pg, x, out):
     for i in prange(x.shape[0]):
         ga, _, mca, d2a = K.g_mu_d2_fixed_T(Qa, Pa, x[i])
         gg, _, mcg, d2g = K.g_mu_d2_fixed_T(Qg, Pg, x[i])
-        out[0, i] = ga
-        out[1, i] = mca
-        out[2, i] = d2a
-        out[3, i] = gg
-        out[4, i] = mcg
-        out[5, i] = d2g
-
-
-@njit(parallel=True, cache=True)
-def _steel_props(Pa, Pg, x, T, out):
-    """The same six quantities from the para-equilibrium kernels of a steel."""
-    for i in prange(x.shape[0]):
-        ga, _, mca, d2a, gg, _, mcg, d2g = PE.g_mu_d2_pair(Pa, Pg, x[i], T[i])
         out[0, i] = ga
         out[1, i] = mca
         out[2, i] = d2a
