@@ -35,16 +35,8 @@ T_GRID = np.array([400.0, 550.0, 700.0, 790.0, 933.0, 1000.0, 1155.0, 1200.0])  
 
 
 @pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    import os
-
-    old = os.environ.get("MESOSTEEL_CACHE")
-    os.environ["MESOSTEEL_CACHE"] = str(tmp_path_factory.mktemp("cache"))
-    yield
-    if old is None:
-        os.environ.pop("MESOSTEEL_CACHE")
-    else:
-        os.environ["MESOSTEEL_CACHE"] = old
+def cache(thermo_cache):
+    return thermo_cache
 
 
 @pytest.fixture(scope="module")

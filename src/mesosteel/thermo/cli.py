@@ -1,4 +1,5 @@
-"""``mesosteel thermo``: the Fe–C diagram, point properties and the common tangent.
+"""``mesosteel thermo``: the Fe–C diagram, point properties, the common tangent; a steel's
+T0/T0′/PE/Bs/Ms (``steel``) and Ms of a table of steels (``ms``).
 
 The lead's :mod:`mesosteel.cli` calls :func:`register` with its sub-parsers; each command
 sets ``func`` to a handler ``handler(args) -> int`` (the exit code). :func:`main` builds a
@@ -97,12 +98,125 @@ def _cmd_tangent(args: argparse.Namespace) -> int:
     return 0
 
 
+def _steel_report(steel, stored_energy: float) -> dict:
+    """The numbers ``thermo steel`` prints (K, mole fractions, J/mol)."""
+    x = steel.x_c
+    bs = steel.bainite_start(stored_energy)
+    ms, mtype = steel.martensite_start()
+    T_dgm = bs if math.isfinite(bs) else 673.15
+    dgm, xn = steel.nucleation_driving_force(x, T_dgm)
+    Tpe = [873.15, 973.15, 1073.15]
+    xa, xg = steel.pe_boundaries(Tpe)
+    return {
+        "mole_fractions": steel.x, "x_C": x,
+        "T0_K": steel.t0_temperature(x), "T0prime_K": steel.t0_temperature(x, stored_energy=stored_energy),
+        "stored_energy_J_per_mol": stored_energy,
+        "PE_boundaries": [{"T_K": t, "x_alpha": a, "x_gamma": g} for t, a, g in zip(Tpe, xa, xg)],
+        "Bs_K": bs, "dG_m_J_per_mol": dgm, "dG_m_at_K": T_dgm, "x_nucleus": xn,
+        "Ms_K": ms, "Ms_type": mtype,
+    }
+
+
+def _cmd_steel(args: argparse.Namespace) -> int:
+    from . import diagram
+    from .steel import Steel
+    from .tdb import TDBError
+
+    try:
+        steel = Steel(args.composition, unit=args.unit, tdb=args.tdb)
+    except TDBError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    res = _steel_report(steel, args.stored_energy)
+    if args.json:
+        print(json.dumps(res, indent=2, default=lambda v: None))
+    else:
+        comp = ", ".join(f"{k}={v:.5f}" for k, v in sorted(steel.x.items()))
+        print(f"steel (mole fractions): {comp}")
+        print(f"x_C = {res['x_C']:.6f}: T0 = {res['T0_K']:.1f} K, T0' = {res['T0prime_K']:.1f} K "
+              f"(stored energy {args.stored_energy:g} J/mol)")
+        for r in res["PE_boundaries"]:
+            print(f"para-equilibrium at {r['T_K']:.2f} K: x_alpha = {r['x_alpha']:.5g}, x_gamma = {r['x_gamma']:.5g}")
+        print(f"Bs = {res['Bs_K']:.1f} K (dG_m < G_N and dG(gamma->alpha) < -{args.stored_energy:g} J/mol); "
+              f"dG_m({res['dG_m_at_K']:.1f} K) = {res['dG_m_J_per_mol']:.1f} J/mol")
+        print(f"Ms = {res['Ms_K']:.1f} K ({res['Ms_type']} martensite, dG(gamma->alpha)(Ms) = -W_crit)")
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        data = diagram.steel_lines(steel, stored_energy=args.stored_energy)
+        diagram.plot_steel(data, out, title=args.composition + f" ({args.unit})", x_steel=steel.x_c,
+                           marks={"T0": res["T0_K"], "T0'": res["T0prime_K"], "Bs": res["Bs_K"], "Ms": res["Ms_K"]})
+        diagram.write_csv(out.with_suffix(".csv"), data)
+        print(f"wrote {out} and {out.with_suffix('.csv')}")
+    return 0
+
+
+def _cmd_ms(args: argparse.Namespace) -> int:
+    import csv
+
+    from . import ms
+    from .steel import Steel
+    from .tdb import TDBError
+
+    try:
+        rows = ms.read_rows(args.input)
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        print(f"error: --input {args.input}: cannot read ({err})", file=sys.stderr)
+        return 2
+    if rows and not any(k and k.upper().startswith("X_") for k in rows[0]):
+        print(f"error: --input {args.input}: no X_<ELEMENT> mole-fraction columns", file=sys.stderr)
+        return 2
+    ignore = {e.strip().upper() for e in args.ignore.split(",") if e.strip()}
+    try:
+        Steel({"C": 0.01}, unit="mole", tdb=args.tdb)  # the database itself must be usable
+    except TDBError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    new = ["Ms_K", "Ms_type", "Ms_lath_K", "Ms_plate_K", "Bs_K", "reason"]
+    fields = list(rows[0].keys()) if rows else []
+    fields += [c for c in new if c not in fields]
+    model = ms.load_model()
+    n_ok = 0
+    out = Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields)
+        w.writeheader()
+        for r in rows:
+            res = dict(r)
+            res.update({c: "" for c in new})
+            try:
+                comp, dropped = ms.row_composition(r, ignore)
+                steel = Steel(comp, unit="mole", tdb=args.tdb)
+                dg = ms.delta_g_curve(steel)
+                for t in ms.TYPES:
+                    res[f"Ms_{t}_K"] = _fmt(ms.ms_of(steel, model, t, dg)[0])
+                m, t = ms.ms_of(steel, model, None, dg)
+                res["Ms_K"], res["Ms_type"] = _fmt(m), t if math.isfinite(m) else ""
+                res["Bs_K"] = _fmt(steel.bainite_start())
+                notes = [f"ignored {'+'.join(dropped)}"] if dropped else []
+                if not math.isfinite(m):
+                    notes.append("no Ms above 20 K")
+                res["reason"] = "; ".join(notes)
+                n_ok += math.isfinite(m)
+            except (TDBError, ValueError) as err:
+                res["reason"] = str(err)
+            w.writerow(res)
+    print(f"{n_ok} of {len(rows)} rows with Ms; wrote {out}")
+    return 0
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.2f}" if math.isfinite(v) else ""
+
+
 def register(subparsers) -> argparse.ArgumentParser:
-    """Add the ``thermo`` command (with ``diagram``, ``point``, ``tangent``) to a parser's
+    """Add the ``thermo`` command (``diagram``, ``point``, ``tangent``, ``steel``, ``ms``) to a parser's
     sub-parsers. Returns the ``thermo`` parser."""
-    p = subparsers.add_parser("thermo", help="Fe–C thermodynamics (Gustafson 1985)",
-                              description="Fe–C thermodynamics: diagram, point properties, tangent.")
-    sub = p.add_subparsers(dest="thermo_command", metavar="{diagram,point,tangent}")
+    p = subparsers.add_parser("thermo", help="thermodynamics: Fe–C (Gustafson 1985), steels from a TDB",
+                              description="Fe–C thermodynamics (diagram, point properties, tangent) "
+                                          "and multicomponent steels from a TDB (steel, ms).")
+    sub = p.add_subparsers(dest="thermo_command", metavar="{diagram,point,tangent,steel,ms}")
     sub.required = True
 
     d = sub.add_parser("diagram", help="draw the Fe–C diagram with T0/T0′ (PNG + CSV)")
@@ -127,6 +241,25 @@ def register(subparsers) -> argparse.ArgumentParser:
     t.add_argument("--T", type=float, default=1000.15, help="temperature [K] (default 1000.15, Fig. 2.5)")
     t.add_argument("--out", default="fe-c-tangent.png", help="PNG path")
     t.set_defaults(func=_cmd_tangent)
+
+    s = sub.add_parser("steel", help="T0, T0′, para-equilibrium, Bs and Ms of a multicomponent steel")
+    s.add_argument("--composition", required=True,
+                   help='e.g. "C=0.79,Si=1.59,Mn=1.94,Cr=1.33,Mo=0.30,V=0.02" (Fe the balance)')
+    s.add_argument("--unit", default="wt%", choices=["wt%", "mole"], help="wt%% (default) or mole fractions")
+    s.add_argument("--tdb", default=None, help="TDB file (default: the shipped steel subset of MF Steel)")
+    s.add_argument("--out", default="steel.png", help="PNG of T0, T0′ and PE boundaries vs carbon ('' for none)")
+    s.add_argument("--stored-energy", type=float, default=BAINITE_STORED_ENERGY,
+                   help="stored energy of T0′ and of the Bs growth criterion [J/mol] (default 400)")
+    s.add_argument("--json", action="store_true", help="print JSON")
+    s.set_defaults(func=_cmd_steel)
+
+    m = sub.add_parser("ms", help="Ms (and Bs) of the steels of a CSV file")
+    m.add_argument("--input", required=True, help="CSV, one steel per row, X_<EL> mole-fraction columns")
+    m.add_argument("--output", required=True, help="CSV written: the rows plus Ms_K, Ms_type, Ms_lath_K, "
+                   "Ms_plate_K, Bs_K, reason")
+    m.add_argument("--tdb", default=None, help="TDB file (default: the shipped steel subset of MF Steel)")
+    m.add_argument("--ignore", default="", help="elements to drop from the compositions, e.g. N,P,S")
+    m.set_defaults(func=_cmd_ms)
     return p
 
 

@@ -239,3 +239,44 @@ def plot_tangent(db: FeC, T: float, path: str | Path, dpi: int = 110) -> tuple[f
     fig.savefig(Path(path), dpi=dpi)
     plt.close(fig)
     return xa, xg
+
+
+def steel_lines(steel, T_min: float = 450.0, T_max: float = 1150.0, n: int = 36,
+                stored_energy: float = BAINITE_STORED_ENERGY) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Lines of a multicomponent steel (:class:`mesosteel.thermo.Steel`) against carbon at
+    its substitutional ratios: T0, T0′ and the para-equilibrium α/γ boundaries."""
+    T = np.linspace(T_min, T_max, n)
+    xa, xg = steel.pe_boundaries(T)
+    return {"PE alpha/(alpha+gamma)": (T, xa), "PE (alpha+gamma)/gamma": (T, xg),
+            "T0": (T, steel.t0(T)),
+            "T0' (stored energy %g J/mol)" % stored_energy: (T, steel.t0(T, stored_energy))}
+
+
+def plot_steel(data: dict[str, tuple[np.ndarray, np.ndarray]], path: str | Path, title: str,
+               x_steel: float | None = None, marks: dict[str, float] | None = None,
+               dpi: int = 110) -> Path:
+    """Draw :func:`steel_lines` (carbon mole fraction on x, T on y), the steel's carbon as a
+    vertical line and temperatures ``marks`` (name → K) as points on it."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    for name, (T, x) in data.items():
+        style = _style(name) if name.startswith("T0") else dict(color="tab:blue" if "/gamma" in name else "k", lw=1.2)
+        ax.plot(x, T, label=name, **style)
+    if x_steel is not None:
+        ax.axvline(x_steel, color="0.6", lw=0.8)
+        for i, (name, T) in enumerate((marks or {}).items()):
+            if math.isfinite(T):
+                ax.plot([x_steel], [T], "o", ms=4, color=f"C{i + 3}", label=f"{name} = {T:.0f} K")
+    ax.set_xlabel("carbon mole fraction (substitutional ratios of the steel)")
+    ax.set_ylabel("T [K]")
+    ax.set_xlim(0, max(0.1, 1.2 * (x_steel or 0)))
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path

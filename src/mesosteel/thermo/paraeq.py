@@ -31,7 +31,7 @@ import math
 import pickle
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .kernels import _JIT, _convert, _hj_g_c, _xlogx
 from .tdb import TDBError, cache_dir, file_digest, load_database
@@ -213,8 +213,8 @@ def template(tdb_path, phase: str, elements) -> dict:
     els = sorted({e.upper() for e in elements} - {"C", "VA"})
     key = f"{file_digest(tdb_path)}-{phase}-{'_'.join(els)}-v{TEMPLATE_VERSION}"
     path = cache_dir() / "templates" / f"{key}.pkl"
-    t = None
-    if path.exists():
+    t = _TEMPLATES.get(str(path))
+    if t is None and path.exists():
         try:
             with open(path, "rb") as fh:
                 t = pickle.load(fh)
@@ -230,9 +230,13 @@ def template(tdb_path, phase: str, elements) -> dict:
         with open(tmp, "wb") as fh:
             pickle.dump(t, fh)
         tmp.replace(path)
+    _TEMPLATES[str(path)] = t
     if "error" in t:
         raise TDBError(t["error"])
     return t
+
+
+_TEMPLATES: dict[str, dict] = {}
 
 
 # ------------------------------------------------------------------ packing (per composition)
@@ -471,10 +475,56 @@ def g_mu_d2_pair(Pa, Pg, x, T):
     return ga, ma, ca, da, gg, mg, cg, dg
 
 
-@njit(parallel=True, **_JIT)
+@njit(**_JIT)
 def eval_arrays(P, x, T, out):
-    """out[k, i] = (G_m, μ_M, μ_C, d²G_m/dx²)[k] at (x[i], T[i])."""
-    for i in prange(x.shape[0]):
+    """out[k, i] = (G_m, μ_M, μ_C, d²G_m/dx²)[k] at (x[i], T[i]). Serial: it serves the
+    Python API's small arrays (thread start-up would dominate); fields call the scalar
+    kernels from their own parallel loops."""
+    for i in range(x.shape[0]):
         r = g_mu_d2(P, x[i], T[i])
         for k in range(4):
             out[k, i] = r[k]
+
+
+# ------------------------------------------------------------------ solvers
+@njit(**_JIT)
+def x_at(P, target, T, mode):
+    """Carbon mole fraction where μ_C (mode 0) or dG_m/dx = μ_C − μ_M (mode 1) equals
+    ``target`` [J/mol] at T; both rise monotonically with x in a convex phase. Bisection in
+    z = ln y over y ∈ [e^-575, 1 − 1e-6] to float64 resolution; NaN if not bracketed."""
+    a = P[H_A]
+    b = P[H_B]
+    lo = -575.0
+    hi = math.log(1.0 - 1e-6)
+
+    def resid(z):
+        y = math.exp(z)
+        g, mm, mc, d2 = g_mu_d2(P, b * y / (a + b * y), T)
+        return (mc - target) if mode == 0 else (mc - mm - target)
+
+    if not (resid(lo) < 0.0 < resid(hi)):
+        return math.nan
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if resid(mid) < 0.0:
+            lo = mid
+        else:
+            hi = mid
+    y = math.exp(0.5 * (lo + hi))
+    return b * y / (a + b * y)
+
+
+@njit(**_JIT)
+def nucleation_driving_force(Pa, Pg, x, T):
+    """Parallel tangent (ΔG_m [J/mol of atoms], x_n) of ferrite Pa nucleating in austenite Pg
+    of carbon x: dG_α/dx(x_n) = dG_γ/dx(x), ΔG_m = μ_M^α(x_n) − μ_M^γ(x); at x = 0 the
+    nucleus is carbon-free too and ΔG_m = G_α − G_γ."""
+    g, mm, mc, d2 = g_mu_d2(Pg, x, T)
+    if x <= 0.0:
+        return g_mu_d2(Pa, 0.0, T)[0] - g, 0.0
+    xn = x_at(Pa, mc - mm, T, 1)
+    if math.isnan(xn):
+        return math.nan, math.nan
+    return g_mu_d2(Pa, xn, T)[1] - mm, xn

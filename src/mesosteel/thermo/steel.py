@@ -30,7 +30,6 @@ from .tdb import STEEL_ELEMENTS, TDBError, steel_tdb, summary
 DEFAULT_TDB = "mf-steel-steel.tdb"
 ALPHA, GAMMA = "BCC_A2", "FCC_A1"
 CEMENTITE_NAMES = ("CEMENTITE_D011", "CEMENTITE")
-_ZLO = math.log(1e-250)
 
 
 def default_tdb() -> Path:
@@ -47,7 +46,7 @@ def parse_composition(text: str | dict) -> dict[str, float]:
             if not part.strip():
                 continue
             if "=" not in part:
-                raise TDBError(f"--composition: {part.strip()!r} is not ELEMENT=VALUE")
+                raise TDBError(f"composition: {part.strip()!r} is not ELEMENT=VALUE")
             k, v = part.split("=", 1)
             items.append((k, v))
     out: dict[str, float] = {}
@@ -56,9 +55,9 @@ def parse_composition(text: str | dict) -> dict[str, float]:
         try:
             val = float(v)
         except (TypeError, ValueError):
-            raise TDBError(f"--composition: {el}={v!r} is not a number") from None
+            raise TDBError(f"composition: {el}={v!r} is not a number") from None
         if not math.isfinite(val) or val < 0:
-            raise TDBError(f"--composition: {el}={v} must be a finite number >= 0")
+            raise TDBError(f"composition: {el}={v} must be a finite number >= 0")
         out[el] = out.get(el, 0.0) + val
     return out
 
@@ -89,7 +88,11 @@ class Steel:
     """
 
     def __init__(self, composition, unit: str = "wt%", tdb: str | Path | None = None):
-        self.tdb_path = default_tdb() if tdb is None else steel_tdb(tdb, STEEL_ELEMENTS)
+        try:
+            self.tdb_path = default_tdb() if tdb is None else steel_tdb(tdb, STEEL_ELEMENTS)
+        except TDBError as err:
+            msg = str(err)
+            raise TDBError(msg if msg.startswith("--tdb") else f"--tdb {tdb}: {msg}") from None
         try:
             self.db_summary = summary(self.tdb_path)
         except TDBError as err:  # name the user's file, not its cached subset
@@ -98,13 +101,13 @@ class Steel:
         known = set(self.db_summary["elements"])
         unknown = sorted(set(comp) - known)
         if unknown:
-            raise TDBError(f"--composition: element {', '.join(unknown)} is not in the TDB "
+            raise TDBError(f"composition: element {', '.join(unknown)} is not in the TDB "
                            f"{Path(self.tdb_path).name} (it has {', '.join(sorted(known))})")
         unit = unit.lower().replace(" ", "")
         if unit in ("wt%", "wt", "mass%"):
             total = sum(v for k, v in comp.items() if k != "FE")
             if total >= 100.0:
-                raise TDBError(f"--composition: alloying elements sum to {total:g} wt% (must be < 100)")
+                raise TDBError(f"composition: alloying elements sum to {total:g} wt% (must be < 100)")
             comp.setdefault("FE", 0.0)
             comp["FE"] = 100.0 - total
             m = self.db_summary["masses"]
@@ -114,7 +117,7 @@ class Steel:
         elif unit in ("mole", "mol", "x", "molefraction"):
             total = sum(v for k, v in comp.items() if k != "FE")
             if total >= 1.0:
-                raise TDBError(f"--composition: mole fractions sum to {total:g} (must be < 1)")
+                raise TDBError(f"composition: mole fractions sum to {total:g} (must be < 1)")
             comp["FE"] = 1.0 - total
             self.x = comp
         else:
@@ -200,31 +203,7 @@ class Steel:
 
     def _x_at_mu(self, P, muc: float, T: float) -> float:
         """x of a phase with μ_C = muc (μ_C rises monotonically with x)."""
-        a, b = P[pe.H_A], P[pe.H_B]
-        zhi = math.log(0.999999)
-        f = lambda z: pe.g_mu_d2(P, b * math.exp(z) / (a + b * math.exp(z)), T)[2] - muc
-        fl, fh = f(_ZLO), f(zhi)
-        if not fl < 0 < fh:
-            return math.nan
-        z = brentq(f, _ZLO, zhi, xtol=1e-15, rtol=1e-15, maxiter=300)
-        y = math.exp(z)
-        return b * y / (a + b * y)
-
-    def _x_at_slope(self, P, slope: float, T: float) -> float:
-        """x of a phase with dG_m/dx = μ_C − μ_M = slope (convex phase: monotonic)."""
-        a, b = P[pe.H_A], P[pe.H_B]
-        zhi = math.log(0.999999)
-
-        def f(z):
-            y = math.exp(z)
-            g, mm, mc, d2 = pe.g_mu_d2(P, b * y / (a + b * y), T)
-            return mc - mm - slope
-
-        fl, fh = f(_ZLO), f(zhi)
-        if not fl < 0 < fh:
-            return math.nan
-        y = math.exp(brentq(f, _ZLO, zhi, xtol=1e-15, rtol=1e-15, maxiter=300))
-        return b * y / (a + b * y)
+        return pe.x_at(P, muc, T, 0)
 
     # ------------------------------------------------------------------ T0, T0', PE, ΔG_m
     def t0(self, T, stored_energy: float = 0.0):
@@ -287,11 +266,7 @@ class Steel:
         dg = np.full(xs.size, math.nan)
         xn = np.full(xs.size, math.nan)
         for i, (xi, t) in enumerate(zip(xs.ravel(), Ts.ravel())):
-            g, mm, mc, _ = pe.g_mu_d2(self.gamma, float(xi), float(t))
-            n = self._x_at_slope(self.alpha, mc - mm, float(t))
-            if math.isfinite(n):
-                xn[i] = n
-                dg[i] = pe.g_mu_d2(self.alpha, n, float(t))[1] - mm
+            dg[i], xn[i] = pe.nucleation_driving_force(self.alpha, self.gamma, float(xi), float(t))
         dg, xn = dg.reshape(xs.shape), xn.reshape(xs.shape)
         return (float(dg), float(xn)) if dg.ndim == 0 else (dg, xn)
 
@@ -301,11 +276,12 @@ class Steel:
 
         return bainite_start(self, self.x_c, stored_energy=stored_energy)
 
-    def martensite_start(self, model=None):
-        """Ms [K] by the Ghosh–Olson criterion (:func:`mesosteel.thermo.transform.martensite_start`)."""
-        from .transform import martensite_start
+    def martensite_start(self, mtype: str | None = None, model: dict | None = None):
+        """(Ms [K], type): ΔG^{γ→α}(Ms) = −W_crit (:mod:`mesosteel.thermo.ms`); ``mtype``
+        ``"lath"``/``"plate"``, or None for the higher of the two."""
+        from .ms import ms_of
 
-        return martensite_start(self, model=model)
+        return ms_of(self, model=model, mtype=mtype)
 
     def __repr__(self) -> str:
         comp = ", ".join(f"{k}={v:.4g}" for k, v in sorted(self.x.items()))

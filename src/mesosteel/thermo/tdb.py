@@ -237,10 +237,13 @@ def summary(path: str | Path) -> dict:
     if not path.is_file():
         raise TDBError(f"--tdb {path}: no such file")
     f = cache_dir() / "summaries" / f"{file_digest(path)}.pkl"
+    if str(f) in _SUMMARIES:
+        return _SUMMARIES[str(f)]
     if f.exists():
         try:
             with open(f, "rb") as fh:
-                return pickle.load(fh)
+                _SUMMARIES[str(f)] = pickle.load(fh)
+                return _SUMMARIES[str(f)]
         except Exception:
             pass
     dbf = load_database(path)
@@ -255,4 +258,8 @@ def summary(path: str | Path) -> dict:
     with open(tmp, "wb") as fh:
         pickle.dump(out, fh)
     tmp.replace(f)
+    _SUMMARIES[str(f)] = out
     return out
+
+
+_SUMMARIES: dict[str, dict] = {}

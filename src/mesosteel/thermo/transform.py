@@ -46,7 +46,7 @@ def _highest_root(f, T_low: float, T_high: float, n: int = 80) -> float:
 
 
 def bainite_start(db, x: float, stored_energy: float = BAINITE_STORED_ENERGY,
-                  T_low: float = 300.0, T_high: float = 1100.0) -> float:
+                  T_low: float = 300.0, T_high: float = 1200.0) -> float:
     """Bs [K] of austenite with carbon mole fraction x: the highest T at which ferrite can
     both nucleate (ΔG_m < G_N) and grow without diffusion (ΔG^{γ→α} + E < 0)."""
     def nucleation(T):
