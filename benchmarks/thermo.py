@@ -81,6 +81,9 @@ def steel_part(args) -> None:
     _steel_props(steel.alpha, steel.gamma, x[:10], T[:10], out[:, :10])
     t_compile = time.perf_counter() - t0
     t_pe = best_of(lambda: _steel_props(steel.alpha, steel.gamma, x, T, out), args.repeats)
+    Qa, Qg = PE.at_temperature(steel.alpha, 600.0), PE.at_temperature(steel.gamma, 600.0)
+    T600 = np.full(args.n, 600.0)
+    t_pe_fix = best_of(lambda: _steel_props(Qa, Qg, x, T600, out), args.repeats)
     db = FeC()
     _all_props(db.bcc, db.fcc, x[:10], T[:10], out[:, :10])
     xf = np.minimum(x, 0.05)
@@ -111,6 +114,7 @@ def steel_part(args) -> None:
     print(f"steel {args.steel} (wt%): {len(steel.x)} components; Steel() {t_build:.2f} s, "
           f"kernel compile/cache load {t_compile:.2f} s")
     print(f"numba PE  G, mu_C, d2G of BCC+FCC : {args.n:.3g} points in {t_pe:.3f} s = {rate_pe:.3g} points/s")
+    print(f"numba PE  same at fixed T (at_temperature vectors): {args.n / t_pe_fix:.3g} points/s")
     print(f"numba Fe-C (same points, x<=0.05) : {args.n / t_fec:.3g} points/s; PE/Fe-C {rate_pe * t_fec / args.n:.3g}")
     print(f"pycalphad calculate G of BCC+FCC, paired: {rate_pyc_pair:.3g} points/s "
           f"(max |dG| vs mesosteel {dev:.2g} J/mol); ratio numba PE/pycalphad {rate_pe / rate_pyc_pair:.3g}x")

@@ -191,3 +191,14 @@ def test_bad_tdb_is_a_one_line_error(tmp_path):
     with pytest.raises(tdb.TDBError) as err:
         Steel("C=0.1", tdb=nophase)
     assert "BCC_A2" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_fixed_temperature_vector_equals_full_kernels():
+    steel = Steel(STEELS["AISI4340"])
+    x = np.geomspace(1e-5, 0.08, 25)
+    for phase, P in (("BCC_A2", steel.alpha), ("FCC_A1", steel.gamma)):
+        for T in (450.0, 790.0, 1043.0):
+            Q = pe.at_temperature(P, T)
+            full = np.array([pe.g_mu_d2(P, xi, T) for xi in x])
+            fixed = np.array([pe.g_mu_d2(Q, xi, T) for xi in x])
+            np.testing.assert_allclose(fixed, full, rtol=1e-12, atol=1e-8)

@@ -167,3 +167,9 @@ def test_cli_ms_adds_columns_and_reasons(tmp_path, capsys):
     assert rows[2]["Ms_K"] == "" and "XX" in rows[2]["reason"]
     assert rows[3]["Ms_K"] == "" and "sum to" in rows[3]["reason"]
     assert main(["thermo", "ms", "--input", str(tmp_path / "none.csv"), "--output", str(out)]) == 2
+
+
+def test_driving_force_is_delta_g_per_substitutional_volume(steel):
+    x, T = 0.03, 500.0
+    dg = _pyc_gm(steel, "BCC_A2", x, T)[0] - _pyc_gm(steel, "FCC_A1", x, T)[0]
+    assert steel.driving_force(x, T, molar_volume=7.1e-6) == pytest.approx(dg / (1 - x) / 7.1e-6, rel=1e-10)

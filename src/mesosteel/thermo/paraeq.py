@@ -256,18 +256,48 @@ def substitutional_site_fractions(tpl: dict, composition: dict) -> np.ndarray:
     return ys / ys.sum()
 
 
+def _block(C: np.ndarray) -> np.ndarray:
+    """Coefficient array C[range, k, basis] → kernel rows [kind, c_0 … c_13] (see _poly)."""
+    kind = np.where(np.any(C[:, :, 2:] != 0, axis=2), 3.0,
+                    np.where(C[:, :, 1] != 0, 2.0, np.where(C[:, :, 0] != 0, 1.0, 0.0)))
+    return np.concatenate([kind[:, :, None], C], axis=2)
+
+
+def _assemble(H: np.ndarray, bps: np.ndarray, Cs: list[np.ndarray]) -> np.ndarray:
+    """Header + breakpoints + the three field blocks, offsets and the T_C/β shortcut set."""
+    H = H.copy()
+    nr = bps.size + 1
+    H[H_NBP] = bps.size
+    H[H_OBP] = HEADER
+    simple = True
+    for i, C in enumerate(Cs[1:]):
+        K = C.shape[1]
+        if K > 4 or np.any(C[:, :, 1:]) or np.any(C[:, :, 0] != C[:1, :, 0]):
+            simple = False
+        else:
+            H[(H_TCQ, H_BMQ)[i]:(H_TCQ, H_BMQ)[i] + 4] = np.pad(C[0, :, 0], (0, 4 - K))
+    H[H_SIMPLE] = float(simple)
+    off = HEADER + bps.size
+    blocks = []
+    for i, C in enumerate(Cs):
+        assert C.shape[0] == nr
+        H[H_K + i] = C.shape[1]
+        H[H_OFF + i] = off
+        blocks.append(_block(C).ravel())
+        off += blocks[-1].size
+    return np.ascontiguousarray(np.concatenate([H, bps] + blocks))
+
+
 def pack(tpl: dict, composition: dict) -> np.ndarray:
     """The kernel vector of a template's phase at a substitutional composition.
 
-    Layout: header (``H_*``), breakpoints, then per field f ∈ (G, T_C, β) a block
-    C_f[range, k, basis] of the coefficient of y^k·B_j(T).
+    Layout: header (``H_*``), breakpoints, then per field f ∈ (G, T_C, β) a block of rows
+    [kind, C_f[range, k, 0…13]], the coefficient of y^k·B_j(T).
     """
     ys = substitutional_site_fractions(tpl, composition)
     bps = tpl["breakpoints"]
     nr = bps.size + 1
-    blocks = []
-    Ks = []
-
+    Cs = []
     for f in FIELDS:
         A = tpl["fields"][f]
         K = int(A["k"].max()) + 1 if A["k"].size else 1
@@ -275,10 +305,7 @@ def pack(tpl: dict, composition: dict) -> np.ndarray:
         if A["c"].size:
             mono = A["c"] * np.prod(ys[None, :] ** A["e"], axis=1)
             np.add.at(C, (A["r"], A["k"], A["j"]), mono)
-        kind = np.where(np.any(C[:, :, 2:] != 0, axis=2), 3.0,
-                        np.where(C[:, :, 1] != 0, 2.0, np.where(C[:, :, 0] != 0, 1.0, 0.0)))
-        blocks.append(np.concatenate([kind[:, :, None], C], axis=2).ravel())
-        Ks.append(K)
+        Cs.append(C)
     a, b, p, afm = tpl["a"], tpl["b"], tpl["p"], tpl["afm"]
     H = np.zeros(HEADER)
     H[H_A], H[H_B], H[H_R] = a, b, R_GAS
@@ -290,23 +317,26 @@ def pack(tpl: dict, composition: dict) -> np.ndarray:
         H[H_C1] = 79.0 / (140.0 * p)
         H[H_C2] = (474.0 / 497.0) * (1.0 / p - 1.0)
         H[H_MAG] = 1.0
-    H[H_NBP] = bps.size
-    simple = True
-    for i, (C, K) in enumerate(zip(blocks[1:], Ks[1:])):
-        C = C.reshape(nr, K, ROW)[:, :, 1:]
-        if K > 4 or np.any(C[:, :, 1:]) or np.any(C[:, :, 0] != C[:1, :, 0]):
-            simple = False
-        else:
-            H[(H_TCQ, H_BMQ)[i]:(H_TCQ, H_BMQ)[i] + K] = C[0, :, 0]
-    H[H_SIMPLE] = float(simple)
     H[H_LAB] = math.log(a / b)
-    off = HEADER + bps.size
-    H[H_OBP] = HEADER
-    for i, (blk, K) in enumerate(zip(blocks, Ks)):
-        H[H_K + i] = K
-        H[H_OFF + i] = off
-        off += blk.size
-    return np.ascontiguousarray(np.concatenate([H, bps] + blocks))
+    return _assemble(H, bps, Cs)
+
+
+def at_temperature(P: np.ndarray, T: float) -> np.ndarray:
+    """The kernel vector of P with its temperature polynomials evaluated at T [K]: the same
+    kernels then cost a Horner sum per coefficient. Exact at T only (the kernels still take
+    T, for RT and T/T_C): pass the same T."""
+    B = np.array(_tbasis(float(T)))
+    r = _range(P, float(T))
+    H = P[:HEADER]
+    Cs = []
+    for f in range(3):
+        K = int(H[H_K + f])
+        o = int(H[H_OFF + f]) + r * K * ROW
+        rows = P[o:o + K * ROW].reshape(K, ROW)[:, 1:]
+        C = np.zeros((1, K, NB))
+        C[0, :, 0] = rows @ B
+        Cs.append(C)
+    return _assemble(H, np.zeros(0), Cs)
 
 
 # ------------------------------------------------------------------ kernels

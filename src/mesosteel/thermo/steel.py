@@ -23,7 +23,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from . import paraeq as pe
-from .constants import BAINITE_STORED_ENERGY
+from .constants import BAINITE_STORED_ENERGY, MOLAR_VOLUME_M3
 from .tdb import STEEL_ELEMENTS, TDBError, steel_tdb, summary
 
 #: The default database: the steel subset of LibreCalphad's MF Steel shipped with the package.
@@ -194,6 +194,14 @@ class Steel:
     def delta_g(self, x, T):
         """G_α − G_γ at the same composition [J per mole of atoms] (a diffusionless change)."""
         return self.gibbs(ALPHA, x, T) - self.gibbs(GAMMA, x, T)
+
+    def driving_force(self, x, T, molar_volume: float = MOLAR_VOLUME_M3):
+        """Chemical driving force K = (G_α − G_γ)/V_m [J/m³] of the diffusionless change, ΔG
+        per mole of substitutional atoms (the analogue of per mole of Fe) over V_m [m³ per
+        mole of substitutional atoms]; what a martensite case takes as K(T)."""
+        if not molar_volume > 0.0:
+            raise ValueError("molar_volume must be > 0 [m³ per mole of substitutional atoms]")
+        return self.delta_g(x, T) / ((1.0 - np.asarray(x, float)) * molar_volume)
 
     # ------------------------------------------------------------------ scalar helpers
     def _dg(self, x: float, T: float) -> float:
