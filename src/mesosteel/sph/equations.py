@@ -226,7 +226,14 @@ def pair_plan(scell, start, ncell):
     summed in chunk order: the rates are the same bits for any number of threads. Up to
     :data:`MAX_PAIR_CHUNKS` chunks, halved while the buffers would hold more than 1.5 N
     rows."""
-    n = scell.shape[0]
+    return pair_plan_of_counts(start, ncell, scell.shape[0])
+
+
+@nb.njit(cache=True)
+def pair_plan_of_counts(start, ncell, n):
+    """:func:`pair_plan` from the cell starts alone (the cell of slot ``s`` is the last
+    ``c`` with ``start[c] <= s``): a distributed run plans the chunks of the whole particle
+    set from the global cell counts, so that every rank cuts the serial chunks."""
     ntot = start.shape[0] - 1
     n1 = ncell[1]
     n2 = ncell[2]
@@ -240,7 +247,8 @@ def pair_plan(scell, start, ncell):
         for k in range(nchunk):
             lo, hi = _chunk(k, nchunk, n)
             bounds[k] = lo
-            ext[k] = start[min(scell[hi - 1] + dmax + 1, ntot)]
+            cell_last = np.searchsorted(start, hi - 1, side="right") - 1
+            ext[k] = start[min(cell_last + dmax + 1, ntot)]
             extra += ext[k] - hi
         bounds[nchunk] = n
         if nchunk <= 1 or 2 * extra <= n:

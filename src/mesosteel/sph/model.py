@@ -45,6 +45,8 @@ from . import boundaries, eos, equations
 from .kernels import KERNELS
 from .neighbours import cell_list, neighbour_list
 from .bodies import RIGID, ContactConfig, RigidBodies
+from .distributed import SlabDecomposition
+from ..parallel.comm import get_comm
 from .particles import FIXED, FLUID, VIRTUAL, Particles, lattice
 
 Boundary = Literal["none", "periodic", "reflective"]
@@ -85,6 +87,9 @@ class SPHSection(StrictModel):
     threads: int = Field(
         0, ge=0, description="Numba threads for the particle loops; 0 = all for 5000+ particles, else 1 "
         "(thread start-up costs more than it saves on small problems)")
+    rebalance_imbalance: float = Field(
+        1.1, gt=1, description="distributed runs (MPI): re-cut the slabs when the largest rank holds more than "
+        "this times the mean particle count [-]")
 
     @field_validator("kernel")
     @classmethod
@@ -300,6 +305,21 @@ def _displace_by_rigid(parts: list[tuple]) -> list[tuple]:
     return out
 
 
+def _on_root(empty):
+    """A bookkeeping method that reads the whole particle set: on a distributed run it runs
+    on rank 0 over the arrays gathered in global-id order (the serial bits), the other
+    ranks return ``empty()`` (the driver uses rank 0's result)."""
+    def wrap(method):
+        def run(self, *args, **kw):
+            if self._dd is None:
+                return method(self, *args, **kw)
+            with self._dd.global_view(self) as root:
+                return method(self, *args, **kw) if root else empty()
+        run.__name__, run.__doc__ = method.__name__, method.__doc__
+        return run
+    return wrap
+
+
 def _alias(field: str, doc: str):
     """Short model attribute for a particle array (``model.pos`` is ``model.particles.position``)."""
     return property(lambda self: getattr(self.particles, field),
@@ -361,6 +381,7 @@ class SPH(Model):
     """Smoothed-particle hydrodynamics (thesis ch. 4)."""
 
     Config = SPHConfig
+    distributed = True
 
     # the particle arrays under short names (the equations' symbols)
     pos = _alias("position", "positions (N, 3) [m]")
@@ -598,6 +619,9 @@ class SPH(Model):
         self.stopped = False
         self._nb_capacity = 0
         self._nl = None
+        self._geo = None  # the cells of the whole particle set (distributed runs), else None
+        self._dd = None   # the slab decomposition of a distributed run
+        self.gid = np.arange(n, dtype=np.int64)  # global particle ids (the serial indices)
         self._has_virtual = bool((self.kind == VIRTUAL).any())
 
         self._evaluate(self.pos, self.vel, self.u, self.rho, summation=(s.density == "summation"))
@@ -627,6 +651,10 @@ class SPH(Model):
             self.dt = lim
         self.series: list[list[float]] = []
         self._record()
+        comm = get_comm()
+        if comm.size > 1:
+            self._dd = SlabDecomposition(comm, self, s.rebalance_imbalance)
+            self._dd.distribute(self)
 
     def _setup_bodies(self, rigid_blocks) -> None:
         """Rigid bodies from the rigid blocks (in block order: the rigid particles are in
@@ -665,7 +693,7 @@ class SPH(Model):
     # physics
 
     def _neighbours(self, pos):
-        nl = neighbour_list(pos, self.support, self.lo, self.hi, self.periodic, self._nb_capacity)
+        nl = neighbour_list(pos, self.support, self.lo, self.hi, self.periodic, self._nb_capacity, self._geo)
         # single-pass buffer sized from the last step's largest neighbour count
         self._nb_capacity = int(1.25 * np.diff(nl.offsets).max(initial=0)) + 8
         return nl
@@ -720,6 +748,14 @@ class SPH(Model):
                        self.p, self.c, self.T, self.s)
 
     def _evaluate(self, pos, vel, u, rho, summation):
+        """:meth:`_evaluate_on` the model's own arrays (on a distributed run: its owned
+        particles, with halos from the other ranks)."""
+        if self._dd is not None:
+            self._dd.evaluate(self, pos, vel, u, rho, summation)
+        else:
+            self._evaluate_on(self, pos, vel, u, rho, summation)
+
+    def _evaluate_on(self, P, pos, vel, u, rho, summation, cl=None, plan=None, geo=None):
         """Cells, density (summation), EOS and rates at the given state; fills
         ``self.rho`` (summation), ``p, c, T, acc, dudt, drhodt, dvx, phimax`` (not the
         entropy ``s``: see :meth:`_eos`).
@@ -727,22 +763,28 @@ class SPH(Model):
         The particles are sorted by cell (:func:`~.neighbours.cell_list`) and copied into
         slot order, so that the pair loops read neighbours from contiguous memory; the
         rates come back in particle order. The density sums run in the neighbour list's order;
-        the pair pass evaluates each pair once (see :func:`~.equations.pair_plan`)."""
+        the pair pass evaluates each pair once (see :func:`~.equations.pair_plan`).
+
+        ``P`` holds the per-particle inputs (``mass, kind, ftype_eos``, virtual ``p, c, T``)
+        and receives the outputs (``rho`` aside, which is written in place): the model
+        itself, or a distributed run's held particles with their cell list ``cl``, the
+        shifted chunk ``plan`` and the cells ``geo`` of the whole set."""
         s = self.case.sph
-        cl = cell_list(pos, self.support, self.lo, self.hi, self.periodic)
-        self._cells_pos, self._nl = pos, None
+        if cl is None:
+            cl = cell_list(pos, self.support, self.lo, self.hi, self.periodic)
+        self._cells_pos, self._nl, self._geo = pos, None, geo
         kc, h, d = self.kernel.code, self.h, self.dim
         if self.multiphase:
             nl = self._neighbour_list()
-            equations.number_density(pos, self.mass, self.kind, nl.offsets, nl.indices, self.length,
+            equations.number_density(pos, P.mass, P.kind, nl.offsets, nl.indices, self.length,
                                      self.periodic, kc, h, d, rho)
         elif summation:
-            equations.summation_density_cells(cl.order, cl.start, cl.scell, cl.ncell, cl.spos, self.mass, self.kind,
+            equations.summation_density_cells(cl.order, cl.start, cl.scell, cl.ncell, cl.spos, P.mass, P.kind,
                                               cl.length, cl.periodic, cl.radius, kc, h, d, rho)
         f = self.fluids
         w = self._slots(pos.shape[0])
-        equations.gather(cl.order, vel, rho, u, self.mass, self.ftype_eos, self.kind, f.code, f.gamma, f.rho0, f.b,
-                         f.chi, f.cv, f.pmin, not self.multiphase, self.p, self.c, self.T, w["vel"], w["rho"],
+        equations.gather(cl.order, vel, rho, u, P.mass, P.ftype_eos, P.kind, f.code, f.gamma, f.rho0, f.b,
+                         f.chi, f.cv, f.pmin, not self.multiphase, P.p, P.c, P.T, w["vel"], w["rho"],
                          w["p_r2"], w["c"], w["T"], w["mass"], w["ftype"], w["kind"])
         vcont = w["vel"]
         if not summation and s.xsph_epsilon > 0.0:
@@ -750,7 +792,8 @@ class SPH(Model):
             equations.xsph_velocity_cells(cl.start, cl.scell, cl.ncell, cl.spos, w["vel"], w["mass"], w["rho"],
                                           w["kind"], cl.length, cl.periodic, cl.radius, kc, h, d, s.xsph_epsilon,
                                           self.case.virtual.friction, vcont)
-        plan = equations.pair_plan(cl.scell, cl.start, cl.ncell)
+        if plan is None:
+            plan = equations.pair_plan(cl.scell, cl.start, cl.ncell)
         # the chunks go to the threads one at a time (their work differs); the result does
         # not depend on which thread takes which
         chunksize = nb.set_parallel_chunksize(1)
@@ -759,50 +802,50 @@ class SPH(Model):
                             w["rho"], w["p_r2"], w["c"], w["T"], w["ftype"], w["kind"], self._has_virtual, cl.length,
                             cl.periodic, cl.radius, kc, h, d, s.av_alpha, s.av_beta, self.gravity, f.conductivity,
                             self.lj_d, self.lj_r0, s.xsph_epsilon, self.case.virtual.friction,
-                            self._pair_buffer(int(plan[2][-1])), self.acc, self.dudt, self.drhodt, self.dvx,
-                            self.phimax)
+                            self._pair_buffer(int(plan[2][-1])), P.acc, P.dudt, P.drhodt, P.dvx,
+                            P.phimax)
         finally:
             nb.set_parallel_chunksize(chunksize)
         if self.multiphase or self.viscous or self.entropy_on:
             nl = self._neighbour_list()
         if self.multiphase:
-            equations.velocity_gradient_volume(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices,
+            equations.velocity_gradient_volume(pos, vel, P.mass, rho, P.kind, nl.offsets, nl.indices,
                                                self.length, self.periodic, self.kernel.code, self.h, self.dim,
-                                               self.grad_v)
-            equations.viscous_stress(self.grad_v, self.ftype_eos, self.kind, self.viscosity, self.bulk_viscosity,
-                                     self.dim, self.sigma, self.phi)
+                                               P.grad_v)
+            equations.viscous_stress(P.grad_v, P.ftype_eos, P.kind, self.viscosity, self.bulk_viscosity,
+                                     self.dim, P.sigma, P.phi)
             if self.colour_type >= 0:
-                equations.colour_gradient(pos, self.mass, rho, self.ftype_eos, self.kind, self.colour_type,
+                equations.colour_gradient(pos, P.mass, rho, P.ftype_eos, P.kind, self.colour_type,
                                           nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code,
-                                          self.h, self.dim, self.gradc)
-                equations.add_surface_stress(self.gradc, self.kind, self.case.surface_tension.sigma_N_m, self.dim,
-                                             self.sigma)
-            equations.volume_stress_rates(pos, self.mass, rho, self.p, self.kind, self.sigma, self.phi, self.grad_v,
+                                          self.h, self.dim, P.gradc)
+                equations.add_surface_stress(P.gradc, P.kind, self.case.surface_tension.sigma_N_m, self.dim,
+                                             P.sigma)
+            equations.volume_stress_rates(pos, P.mass, rho, P.p, P.kind, P.sigma, P.phi, P.grad_v,
                                           nl.offsets, nl.indices, self.length, self.periodic, self.kernel.code,
-                                          self.h, self.dim, self.acc, self.dudt)
+                                          self.h, self.dim, P.acc, P.dudt)
         elif self.viscous:
-            equations.velocity_gradient(pos, vel, self.mass, rho, self.kind, nl.offsets, nl.indices, self.length,
-                                        self.periodic, self.kernel.code, self.h, self.dim, self.grad_v)
-            equations.viscous_stress(self.grad_v, self.ftype_eos, self.kind, self.viscosity, self.bulk_viscosity,
-                                     self.dim, self.sigma, self.phi)
-            equations.viscous_rates(pos, self.mass, rho, self.kind, self.sigma, self.phi, nl.offsets, nl.indices,
-                                    self.length, self.periodic, self.kernel.code, self.h, self.dim, self.acc,
-                                    self.dudt)
+            equations.velocity_gradient(pos, vel, P.mass, rho, P.kind, nl.offsets, nl.indices, self.length,
+                                        self.periodic, self.kernel.code, self.h, self.dim, P.grad_v)
+            equations.viscous_stress(P.grad_v, P.ftype_eos, P.kind, self.viscosity, self.bulk_viscosity,
+                                     self.dim, P.sigma, P.phi)
+            equations.viscous_rates(pos, P.mass, rho, P.kind, P.sigma, P.phi, nl.offsets, nl.indices,
+                                    self.length, self.periodic, self.kernel.code, self.h, self.dim, P.acc,
+                                    P.dudt)
         if self.entropy_on:
-            equations.entropy_rate(pos, self.mass, rho, self.T, self.phi, self.ftype_eos, self.kind, nl.offsets,
+            equations.entropy_rate(pos, P.mass, rho, P.T, P.phi, P.ftype_eos, P.kind, nl.offsets,
                                    nl.indices, self.length, self.periodic, self.kernel.code, self.h, self.dim,
-                                   f.conductivity, self.dsdt)
+                                   f.conductivity, P.dsdt)
         st = self.case.stirring
         if st is not None:
-            fl = self.kind == FLUID
+            fl = P.kind == FLUID
             rx = pos[fl, 0] - st.centre_m[0]
             ry = pos[fl, 1] - st.centre_m[1]
             on = (rx * rx + ry * ry) < st.radius_m**2
             k = st.amplitude_m_s2 / st.radius_m
-            self.acc[fl, 0] -= np.where(on, k * ry, 0.0)
-            self.acc[fl, 1] += np.where(on, k * rx, 0.0)
+            P.acc[fl, 0] -= np.where(on, k * ry, 0.0)
+            P.acc[fl, 1] += np.where(on, k * rx, 0.0)
         if not s.energy:
-            self.dudt[:] = 0.0
+            P.dudt[:] = 0.0
 
     def _dt_limit(self) -> float:
         s = self.case.sph
@@ -811,21 +854,25 @@ class SPH(Model):
         # the comparable length is half the support (the others' support is 2h)
         dt1, dt2, dt3 = equations.time_step_limits(0.5 * self.support, self.c, self.phimax, self.acc, self.rho, self.ftype_eos,
                                                    self.kind, f.cv, f.conductivity, s.av_alpha, s.av_beta)
+        fl = self.kind == FLUID
+        nu = rmin = np.inf
+        if self.viscous and fl.any():
+            eta = self.viscosity[self.ftype_eos[fl]] + self.bulk_viscosity[self.ftype_eos[fl]]
+            nu = -float((eta / self.rho[fl]).max())
+        if self.case.surface_tension is not None and fl.any():
+            rmin = float(self.rho[fl].min())
+        if self._dd is not None:  # minima (and maxima) are exact in any order: the serial bits
+            dt1, dt2, dt3, nu, rmin = self._dd.min(dt1, dt2, dt3, nu, rmin)
+        nu = -nu
         dt4 = np.inf
-        if self.viscous:
+        if nu > 0:
             # viscous diffusion limit Δt ≤ 0.125 h²/ν (Morris, Fox & Zhu 1997, Eq. 19), ν = η/ρ
-            fl = self.kind == FLUID
-            if fl.any():
-                eta = self.viscosity[self.ftype_eos[fl]] + self.bulk_viscosity[self.ftype_eos[fl]]
-                nu = float((eta / self.rho[fl]).max())
-                if nu > 0:
-                    dt4 = 0.125 * (0.5 * self.support) ** 2 / nu
+            dt4 = 0.125 * (0.5 * self.support) ** 2 / nu
         dt5 = np.inf
         st = self.case.surface_tension
         if st is not None:
             # capillary wave limit Δt ≤ 0.25 sqrt(ρ h³/(2π σ)) (Brackbill, Kothe & Zemach 1992; Morris 2000)
-            fl = self.kind == FLUID
-            rmin = float(self.rho[fl].min()) if fl.any() else 1.0
+            rmin = rmin if np.isfinite(rmin) else 1.0
             dt5 = 0.25 * np.sqrt(rmin * (0.5 * self.support) ** 3 / (2 * np.pi * st.sigma_N_m))
         return min(s.cfl * dt1, s.force_cfl * dt2, 0.1 * dt3, dt4, dt5, self.bodies.dt_limit())
 
@@ -839,6 +886,8 @@ class SPH(Model):
 
     def _step(self, dt):
         s = self.case.sph
+        if self._dd is not None:
+            self._dd.migrate(self)
         summ = s.density in ("summation", "number_density")
         if s.integrator == "verlet":
             n = self.pos.shape[0]
@@ -1011,6 +1060,7 @@ class SPH(Model):
         return {"area_m2": area, "x_m": xc, "y_m": yc, "rise_velocity_m_s": vy,
                 "circularity": raw / self._perimeter0, "circularity_raw": raw}
 
+    @_on_root(lambda: None)
     def _record(self):
         if self.bubble_type >= 0:
             b = self.bubble_stats()
@@ -1026,6 +1076,7 @@ class SPH(Model):
     # ----------------------------------------------------------------------------------
     # driver interface
 
+    @_on_root(lambda: None)
     def frame(self) -> ParticleFrame:
         d = self.dim
         ft = np.where(self.kind == VIRTUAL, -1, self.ftype).astype(np.int64)
@@ -1047,6 +1098,7 @@ class SPH(Model):
     _STATE = ("pos", "vel", "u", "rho", "mass", "acc", "dudt", "drhodt", "dvx", "phimax", "p", "c", "T", "s",
               "phi", "dsdt", "ds")
 
+    @_on_root(dict)
     def state_arrays(self) -> dict[str, np.ndarray]:
         out = {k: getattr(self, k).copy() for k in self._STATE}
         out["series"] = np.array(self.series, float).reshape(-1, 7)
@@ -1059,6 +1111,14 @@ class SPH(Model):
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        if self._dd is not None:  # every rank reads the whole set, then keeps its own particles
+            self._dd.undistribute(self)
+            self._load_state_arrays(arrays)
+            self._dd.distribute(self)
+        else:
+            self._load_state_arrays(arrays)
+
+    def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         load_float_arrays(self, arrays, self._STATE)
         self.series = [list(r) for r in np.asarray(arrays["series"])]
         if "bubble_series" in arrays:
@@ -1084,18 +1144,29 @@ class SPH(Model):
         if b.n and not (np.isfinite(b.X).all() and np.isfinite(b.V).all() and np.isfinite(b.W).all()):
             k = int(np.argmax(~(np.isfinite(b.X).all(1) & np.isfinite(b.V).all(1) & np.isfinite(b.W).all(1))))
             raise ModelRangeError("body velocity", (k,), self.step, what="is not finite (rigid body)")
-        for name, arr in (("position", self.pos), ("velocity", self.vel), ("internal_energy", self.u),
-                          ("density", self.rho)):
+        found = []  # the first bad particle of each check: (check, particle, value, field, what)
+        for k, (name, arr) in enumerate((("position", self.pos), ("velocity", self.vel),
+                                         ("internal_energy", self.u), ("density", self.rho))):
             a = arr if arr.ndim == 1 else arr.max(axis=1) + arr.min(axis=1)
             bad = ~np.isfinite(a) & real
             if bad.any():
                 i = int(np.argmax(bad))
-                raise ModelRangeError(name, (i,), self.step, value=float(a[i]))
+                found.append((k, self._global_id(i), float(a[i]), name, ""))
         bad = (self.rho <= 0) & real
         if bad.any():
             i = int(np.argmax(bad))
-            raise ModelRangeError("density", (i,), self.step, what="is not positive", value=float(self.rho[i]))
+            found.append((4, self._global_id(i), float(self.rho[i]), "density", "is not positive"))
+        if self._dd is not None:
+            self._dd.check(self, found)  # the lowest check and id over the ranks, raised on every rank
+        elif found:
+            _, i, value, name, what = found[0]
+            raise ModelRangeError(name, (i,), self.step, value=value, **({"what": what} if what else {}))
 
+    def _global_id(self, i: int) -> int:
+        """The serial index of local particle ``i``."""
+        return int(self.gid[i]) if self._dd is not None else int(i)
+
+    @_on_root(dict)
     def diagnostics(self) -> dict[str, float]:
         e = self.energies()
         out = dict(e)
@@ -1108,6 +1179,14 @@ class SPH(Model):
         return out
 
     def summary(self) -> dict:
+        dd = self._dd.stats(self) if self._dd is not None else None  # collective
+        out = self._summary()
+        if dd is not None and out:
+            out["decomposition"] = dd
+        return out
+
+    @_on_root(dict)
+    def _summary(self) -> dict:
         e = self.energies()
         real = self.kind != VIRTUAL
         out = {
@@ -1171,6 +1250,7 @@ class SPH(Model):
             }
         return out
 
+    @_on_root(dict)
     def tables(self) -> dict[str, dict[str, np.ndarray]]:
         ser = np.array(self.series, float).reshape(-1, 7)
         cols = ["step", "time_s", "front_m", "kinetic_J", "internal_J", "potential_J", "total_J"]

@@ -224,12 +224,12 @@ class CellList:
 
 
 def cell_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np.ndarray,
-              periodic: np.ndarray) -> CellList:
+              periodic: np.ndarray, geometry: tuple | None = None) -> CellList:
     """Bin the (N, 3) positions [m] into cells at least ``radius`` [m] wide and sort them
     by cell (arguments as :func:`neighbour_list`), in O(N)."""
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     periodic = np.asarray(periodic, dtype=np.bool_)
-    lo, length, ncell, cell = cell_geometry(pos, radius, box_lo, box_hi, periodic)
+    lo, length, ncell, cell = geometry or cell_geometry(pos, radius, box_lo, box_hi, periodic)
     cid, start, order = _bin(pos, lo, cell, ncell)
     scell = np.empty_like(cid)
     spos = np.empty_like(pos)
@@ -260,11 +260,18 @@ def cell_geometry(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np
     at least one radius wide; on closed axes they cover the particles' bounding box; the
     table is coarsened to keep it O(N) for sparse clouds."""
     n = pos.shape[0]
+    pmin, pmax = _bounds(pos) if n else (np.zeros(3), np.zeros(3))
+    return cell_geometry_of_bounds(pmin, pmax, n, radius, box_lo, box_hi, periodic)
+
+
+def cell_geometry_of_bounds(pmin: np.ndarray, pmax: np.ndarray, n: int, radius: float, box_lo: np.ndarray,
+                            box_hi: np.ndarray, periodic: np.ndarray):
+    """:func:`cell_geometry` of ``n`` particles whose per-axis bounds are ``pmin, pmax``
+    [m] (a distributed run reduces the bounds over the ranks and so gets the serial cells)."""
     lo = np.empty(3)
     length = np.zeros(3)
     ncell = np.ones(3, np.int64)
     cell = np.ones(3)
-    pmin, pmax = _bounds(pos) if n else (np.zeros(3), np.zeros(3))
     for a in range(3):
         if periodic[a]:
             lo[a], length[a] = box_lo[a], box_hi[a] - box_lo[a]
@@ -287,7 +294,7 @@ def cell_geometry(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np
 
 
 def neighbour_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: np.ndarray,
-                   periodic: np.ndarray, capacity: int = 0) -> NeighbourList:
+                   periodic: np.ndarray, capacity: int = 0, geometry: tuple | None = None) -> NeighbourList:
     """All pairs closer than ``radius`` [m].
 
     Parameters
@@ -300,11 +307,13 @@ def neighbour_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: n
     capacity : expected maximum number of neighbours of a particle. With 0 the cells are
         scanned twice (count, then fill); otherwise once into a buffer of N x capacity
         (rescanned with a larger one if a particle has more neighbours), then compacted.
+    geometry : ``(lo, length, ncell, cell)`` of the cells (default: :func:`cell_geometry`
+        of ``pos``); a distributed run passes the cells of the whole particle set.
     """
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     periodic = np.asarray(periodic, dtype=np.bool_)
     n = pos.shape[0]
-    lo, length, ncell, cell = cell_geometry(pos, radius, box_lo, box_hi, periodic)
+    lo, length, ncell, cell = geometry or cell_geometry(pos, radius, box_lo, box_hi, periodic)
     cid, start, order = _bin(pos, lo, cell, ncell)
     dummy = np.zeros(1, np.int64)
     offsets = np.zeros(n + 1, np.int64)
@@ -312,7 +321,7 @@ def neighbour_list(pos: np.ndarray, radius: float, box_lo: np.ndarray, box_hi: n
         buf = np.empty(n * capacity, np.int64)
         counts = _scan(pos, radius, length, periodic, ncell, cid, start, order, dummy, buf, False, capacity)
         if n and counts.max() > capacity:
-            return neighbour_list(pos, radius, box_lo, box_hi, periodic, int(counts.max()))
+            return neighbour_list(pos, radius, box_lo, box_hi, periodic, int(counts.max()), geometry)
         np.cumsum(counts, out=offsets[1:])
         indices = np.empty(offsets[-1], np.int64)
         _compact(buf, capacity, counts, offsets, indices)
