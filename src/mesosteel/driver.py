@@ -334,7 +334,8 @@ def _build_model(cfg):
     cls = get_model_class(cfg.model)
     comm = get_comm()
     if comm.size > 1 and not cls.distributed:
-        raise CaseError(f"model = {cfg.model!r} does not run distributed yet; run it on one rank (without mpiexec/--ranks)")
+        why = f" ({cls.serial_reason})" if cls.serial_reason else ""
+        raise CaseError(f"model = {cfg.model!r} does not run distributed yet{why}; run it on one rank (without mpiexec/--ranks)")
     if cfg.run.backend == "cuda":
         if comm.size > 1:
             raise CaseError("run.backend = 'cuda' runs on one rank; remove mpiexec/--ranks or use backend = 'cpu'")

@@ -67,6 +67,8 @@ class Model(ABC):
     Config: ClassVar[type[CaseBase]]
     #: whether the model runs distributed over MPI ranks (see mesosteel.parallel)
     distributed: ClassVar[bool] = False
+    #: why a model that does not run distributed cannot (named in the one-line error)
+    serial_reason: ClassVar[str] = ""
 
     def __init__(self, case: CaseBase):
         self.case = case

@@ -119,6 +119,8 @@ class SolidificationFlow(Model):
 
     Config = SolidificationFlowCase
     time_unit = "tau0"
+    serial_reason = ("its grid-particle exchange and the solid bodies that grow from the liquid need the grid "
+                     "and the particles on the same rank; see docs/decisions.md")
 
     def __init__(self, case: SolidificationFlowCase):
         super().__init__(case)

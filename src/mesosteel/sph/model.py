@@ -305,15 +305,16 @@ def _displace_by_rigid(parts: list[tuple]) -> list[tuple]:
     return out
 
 
-def _on_root(empty):
+def _on_root(empty, names=None):
     """A bookkeeping method that reads the whole particle set: on a distributed run it runs
-    on rank 0 over the arrays gathered in global-id order (the serial bits), the other
-    ranks return ``empty()`` (the driver uses rank 0's result)."""
+    on rank 0 over the arrays gathered in global-id order (the serial bits; only the
+    per-particle ``names`` if given), the other ranks return ``empty()`` (the driver uses
+    rank 0's result)."""
     def wrap(method):
         def run(self, *args, **kw):
             if self._dd is None:
                 return method(self, *args, **kw)
-            with self._dd.global_view(self) as root:
+            with self._dd.global_view(self, *((names,) if names else ())) as root:
                 return method(self, *args, **kw) if root else empty()
         run.__name__, run.__doc__ = method.__name__, method.__doc__
         return run
@@ -1060,7 +1061,7 @@ class SPH(Model):
         return {"area_m2": area, "x_m": xc, "y_m": yc, "rise_velocity_m_s": vy,
                 "circularity": raw / self._perimeter0, "circularity_raw": raw}
 
-    @_on_root(lambda: None)
+    @_on_root(lambda: None, ("pos", "vel", "mass", "rho", "u", "kind", "ftype", "ftype_eos"))
     def _record(self):
         if self.bubble_type >= 0:
             b = self.bubble_stats()
