@@ -111,6 +111,9 @@ class SlabDecomposition:
         self.recuts = 0
         self.migrated = 0  # particles received from other ranks by migration
         self._last = None  # (geometry, particles per plane) of the last evaluation
+        # (particles per rank, whether any left its slab) at the last evaluated positions,
+        # which are those of the next migration (None: ask the ranks)
+        self._pending = None
         self.halo_particles = 0  # received at the last evaluation
 
     # --- distribution ----------------------------------------------------------------
@@ -122,6 +125,7 @@ class SlabDecomposition:
         cid, _, _ = _bin(np.ascontiguousarray(model.pos), geo[0], geo[3], geo[2])
         counts = np.bincount(_planes_of(cid, geo), minlength=int(geo[2][0]))
         self.cuts = balanced_cuts(counts, float(geo[0][0]), float(geo[3][0]), self.size)
+        self._pending = None
         own = np.nonzero(self.owner(model.pos[:, 0]) == self.rank)[0]
         bodies = model.bodies
         if isinstance(bodies, DistributedBodies):
@@ -148,11 +152,18 @@ class SlabDecomposition:
     def owner(self, x: np.ndarray) -> np.ndarray:
         return np.searchsorted(self.cuts, x, side="right")
 
+    def _leaving(self, pos: np.ndarray) -> np.ndarray:
+        return self.owner(pos[:, 0]) != self.rank
+
     # --- migration and balance ---------------------------------------------------------
     def migrate(self, model) -> None:
         """Send the particles that crossed a cut to their new owner (re-cutting first if the
         counts are out of balance)."""
-        counts = np.array(self.comm.allgather(model.pos.shape[0]))
+        if self._pending is None:
+            info = np.array(self.comm.allgather((model.pos.shape[0], int(self._leaving(model.pos).any()))))
+            self._pending = (info[:, 0], bool(info[:, 1].any()))
+        counts, leaving = self._pending
+        self._pending = None
         if self._last is not None and counts.max() > self.imbalance * max(counts.mean(), 1.0):
             geo, per_plane = self._last
             cuts = balanced_cuts(per_plane, float(geo[0][0]), float(geo[3][0]), self.size)
@@ -162,10 +173,11 @@ class SlabDecomposition:
             if new.max() < counts.max():
                 self.cuts = cuts
                 self.recuts += 1
+                leaving = True
+        if not leaving:
+            return
         dest = self.owner(model.pos[:, 0])
         leave = dest != self.rank
-        if not allreduce_array(self.comm, np.array([int(leave.any())]), "max")[0]:
-            return
         names = PER_PARTICLE + ("gid",)
         out = [None] * self.size
         for q in range(self.size):
@@ -199,24 +211,37 @@ class SlabDecomposition:
         nx, per = int(ncell[0]), int(ncell[1]) * int(ncell[2])
         ntot = nx * per
         cid, _, _ = _bin(pos, geo[0], geo[3], ncell)
-        counts = allreduce_array(comm, np.bincount(cid, minlength=ntot).astype(np.int64), "sum")
+        planes = cid // per
+        # one integer sum: the cell counts, and in this rank's own slots its plane range,
+        # particle count and whether any particle left its slab (for the next migration)
+        buf = np.zeros(ntot + 4 * self.size + 1, np.int64)
+        buf[:ntot] = np.bincount(cid, minlength=ntot)
+        if n_own:
+            buf[ntot + 4 * self.rank:ntot + 4 * self.rank + 4] = (planes.min(), planes.max(), 1, n_own)
+        buf[-1] = int(self._leaving(pos).any())
+        buf = allreduce_array(comm, buf, "sum")
         start = np.zeros(ntot + 1, np.int64)
-        np.cumsum(counts, out=start[1:])
+        np.cumsum(buf[:ntot], out=start[1:])
+        ranks = buf[ntot:-1].reshape(self.size, 4)
+        self._pending = (ranks[:, 3].copy(), bool(buf[-1]))
         pstart = start[::per]
         self._last = (geo, np.diff(pstart))
         bounds, ext, boff, kmin, dmax = equations.pair_plan_of_counts(start, ncell, self.n_global)
-        planes = cid // per
-        if n_own:
-            s0, s1 = start[planes.min() * per], start[(planes.max() + 1) * per]
+        wanted, spans = [], []
+        for pa, pb, has, _ in ranks:
+            if not has:
+                wanted.append([])
+                spans.append(None)
+                continue
+            s0, s1 = start[pa * per], start[(pb + 1) * per]
             j0 = int(np.searchsorted(bounds, s0, side="right")) - 1
             j1 = int(np.searchsorted(bounds, s1 - 1, side="right")) - 1
             ka = int(kmin[j0])
             qa = int(np.searchsorted(pstart, bounds[ka], side="right")) - 1
             qb = int(np.searchsorted(pstart, bounds[j1 + 1] - 1, side="right")) - 1
-            mine = _intervals(qa - self.halo, qb + self.halo, nx, bool(model.periodic[0]))
-        else:
-            mine = []
-        wanted = comm.allgather(mine)
+            wanted.append(_intervals(qa - self.halo, qb + self.halo, nx, bool(model.periodic[0])))
+            spans.append((ka, j1, qa))
+        mine = wanted[self.rank]
         cols = self._pack(model, pos, vel, u, rho)
         out = [None] * self.size
         for q in range(self.size):
@@ -227,6 +252,7 @@ class SlabDecomposition:
         self.halo_particles = int(sum(g.shape[0] for g in got))
         if not n_own:
             return
+        ka, j1, qa = spans[self.rank]
         held = np.concatenate([cols] + got) if got else cols
         held = held[np.argsort(held[:, 12], kind="stable")]
         H = self._unpack(model, held)
