@@ -401,7 +401,9 @@ def check_backend(cfg, ranks: int) -> None:
     ``run.backend`` (checked before anything starts)."""
     cls = get_model_class(cfg.model)
     if ranks > 1 and not cls.distributed:
-        raise CaseError(f"model = {cfg.model!r} does not run distributed yet; run it on one rank (without mpiexec/--ranks)")
+        why = f" ({cls.serial_reason})" if getattr(cls, "serial_reason", "") else ""
+        raise CaseError(f"model = {cfg.model!r} does not run distributed yet{why}; run it on one rank "
+                        "(without mpiexec/--ranks)")
     if cfg.run.backend == "cuda" and ranks > 1:
         raise CaseError("run.backend = 'cuda' runs on one rank; remove mpiexec/--ranks or use backend = 'cpu'")
 
