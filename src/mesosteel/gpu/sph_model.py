@@ -35,7 +35,9 @@ def _rate(name):
 
 
 class SPHCuda(SPH):
-    """:class:`mesosteel.sph.model.SPH` with its steps on a CUDA device."""
+    """:class:`mesosteel.sph.model.SPH` with its steps on a CUDA device (one rank)."""
+
+    distributed = False
 
     acc = _rate("acc")
     dudt = _rate("dudt")
