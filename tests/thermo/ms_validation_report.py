@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from mesosteel.thermo import ms
+from mesosteel.thermo import ms, ms_fit
 from mesosteel.thermo.tdb import summary
 from mesosteel.thermo.steel import default_tdb
 
@@ -43,7 +43,7 @@ def main() -> None:
     ap.add_argument("train")
     ap.add_argument("--png", default=None)
     args = ap.parse_args()
-    table, left = ms.training_table(args.train)
+    table, left = ms_fit.training_table(args.train)
     model = ms.load_model()
     masses = summary(default_tdb())["masses"]
     rng = np.random.default_rng(0)
