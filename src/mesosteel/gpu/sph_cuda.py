@@ -33,113 +33,19 @@ import warnings
 import numpy as np
 from numba import cuda
 
+from ..sph.eos import eos_values
+from ..sph.equations import lennard_jones_over_r, monaghan_viscosity
+from ..sph.kernels import kernel_dwdr_over_r, kernel_w
 from .device import check_device_memory, simulator_enabled
 from .grid_cuda import THREADS, blocks
 
-PI = math.pi
 FLUID, FIXED, VIRTUAL = 0, 1, 2
 
 # --------------------------------------------------------------------------------------
-# smoothing kernels (mesosteel.sph.kernels; code 0 Lucy, 1 cubic, 2 hyperbolic, 3 Wendland)
-
-
-@cuda.jit(device=True, inline=True)
-def _alpha(code, h, dim):
-    if code == 0:
-        if dim == 1:
-            return 5.0 / (4.0 * h)
-        if dim == 2:
-            return 5.0 / (PI * h * h)
-        return 105.0 / (16.0 * PI * h * h * h)
-    if code == 1:
-        if dim == 1:
-            return 1.0 / (6.0 * h)
-        if dim == 2:
-            return 5.0 / (14.0 * PI * h * h)
-        return 1.0 / (4.0 * PI * h * h * h)
-    if code == 2:
-        if dim == 1:
-            return 1.0 / (7.0 * h)
-        if dim == 2:
-            return 1.0 / (3.0 * PI * h * h)
-        return 15.0 / (62.0 * PI * h * h * h)
-    if dim == 1:
-        return 5.0 / (8.0 * h)
-    if dim == 2:
-        return 7.0 / (4.0 * PI * h * h)
-    return 21.0 / (16.0 * PI * h * h * h)
-
-
-@cuda.jit(device=True, inline=True)
-def kernel_w(code, r, h, dim):
-    """W(r, h) [1/m^dim] of kernel ``code`` (Eqs 4.26–4.28, Wendland C2)."""
-    al = _alpha(code, h, dim)
-    if code == 0:
-        q = r / h
-        if q >= 1.0:
-            return 0.0
-        a = 1.0 - q
-        return al * (1.0 + 3.0 * q) * a * a * a
-    if code == 1:
-        q = r / h
-        if q >= 2.0:
-            return 0.0
-        b = 2.0 - q
-        if q < 1.0:
-            a = 1.0 - q
-            return al * (b * b * b - 4.0 * a * a * a)
-        return al * b * b * b
-    if code == 2:
-        q = r / h
-        if q >= 2.0:
-            return 0.0
-        if q < 1.0:
-            return al * (q * q * q - 6.0 * q + 6.0)
-        b = 2.0 - q
-        return al * b * b * b
-    s = 0.5 * r / h
-    if s >= 1.0:
-        return 0.0
-    a = 1.0 - s
-    if dim == 1:
-        return al * a * a * a * (3.0 * s + 1.0)
-    return al * a * a * a * a * (4.0 * s + 1.0)
-
-
-@cuda.jit(device=True, inline=True)
-def kernel_dwdr(code, r, h, dim):
-    """dW/dr [1/m^(dim+1)] of kernel ``code`` (Eqs 4.29–4.31 as coded on the CPU)."""
-    al = _alpha(code, h, dim)
-    if code == 0:
-        q = r / h
-        if q >= 1.0:
-            return 0.0
-        a = 1.0 - q
-        return -12.0 * al * q * a * a / h
-    if code == 1:
-        q = r / h
-        if q >= 2.0:
-            return 0.0
-        b = 2.0 - q
-        if q < 1.0:
-            a = 1.0 - q
-            return -3.0 * al / h * (b * b - 4.0 * a * a)
-        return -3.0 * al / h * b * b
-    if code == 2:
-        q = r / h
-        if q >= 2.0:
-            return 0.0
-        if q < 1.0:
-            return -al / h * (6.0 - 3.0 * q * q)
-        b = 2.0 - q
-        return -3.0 * al / h * b * b
-    s = 0.5 * r / h
-    if s >= 1.0:
-        return 0.0
-    a = 1.0 - s
-    if dim == 1:
-        return al * (-6.0 * s * a * a) / h
-    return al * (-10.0 * s * a * a * a) / h
+# The per-pair physics is the CPU code's own: the smoothing kernels (mesosteel.sph.kernels),
+# the equation of state (mesosteel.sph.eos.eos_values), Monaghan's viscosity and the
+# Lennard-Jones wall force (mesosteel.sph.equations) are plain Numba functions that the
+# CUDA target compiles into these kernels. Only the loop shapes are written here.
 
 
 @cuda.jit(device=True, inline=True)
@@ -458,19 +364,7 @@ def _eos(rho, u, ftype, kind, code, gamma, rho0, b, chi, cv, pmin, p, c, T, s):
     if i >= rho.shape[0] or kind[i] == 2:
         return
     f = ftype[i]
-    g = gamma[f]
-    if code[f] == 0:
-        ui = max(u[i], 0.0)
-        p[i] = (g - 1.0) * rho[i] * ui
-        c[i] = math.sqrt(g * (g - 1.0) * ui)
-        T[i] = u[i] / cv[f]
-        s[i] = cv[f] * math.log(p[i] / rho[i] ** g) if p[i] > 0.0 else -math.inf
-    else:
-        x = rho[i] / rho0[f]
-        p[i] = max(b[f] * (x ** g - 1.0) + chi[f], pmin[f])  # Tait, clipped at the floor
-        c[i] = math.sqrt(g * b[f] / rho0[f] * x ** (g - 1.0))
-        T[i] = u[i] / cv[f]
-        s[i] = cv[f] * math.log(T[i]) if T[i] > 0.0 else 0.0
+    p[i], c[i], T[i], s[i] = eos_values(rho[i], u[i], code[f], gamma[f], rho0[f], b[f], chi[f], cv[f], pmin[f], True)
 
 
 @cuda.jit
@@ -530,9 +424,7 @@ def _rates(pos, vel, vcont, mass, rho, p, c, T, ftype, kind, radius, length, per
                             continue
                         if kind[j] == 2:
                             if kind[i] == 0 and r < lj_r0:
-                                q2 = (lj_r0 * lj_r0) / r2
-                                q6 = q2 * q2 * q2
-                                f = lj_d * (q6 * q6 - q6) / r2
+                                f = lennard_jones_over_r(r2, lj_d, lj_r0)
                                 ax += f * dx
                                 ay += f * dy
                                 az += f * dz
@@ -543,7 +435,7 @@ def _rates(pos, vel, vcont, mass, rho, p, c, T, ftype, kind, radius, length, per
                                 xy -= fac * vel[i, 1]
                                 xz -= fac * vel[i, 2]
                             continue
-                        f = kernel_dwdr(kcode, r, h, dim) / r
+                        f = kernel_dwdr_over_r(kcode, r, h, dim)
                         gx = f * dx
                         gy = f * dy
                         gz = f * dz
@@ -554,11 +446,10 @@ def _rates(pos, vel, vcont, mass, rho, p, c, T, ftype, kind, radius, length, per
                         rhobar = 0.5 * (rho[i] + rho[j])
                         visc = 0.0
                         if vdotr < 0.0:
-                            phi = h * vdotr / (r2 + eta2)
-                            cbar = 0.5 * (c[i] + c[j])
-                            visc = (-alpha * cbar * phi + beta * phi * phi) / rhobar
-                            if -phi > pm:
-                                pm = -phi
+                            visc, mphi = monaghan_viscosity(vdotr, r2, h, eta2, 0.5 * (c[i] + c[j]),
+                                                            2.0 / (rho[i] + rho[j]), alpha, beta)
+                            if mphi > pm:
+                                pm = mphi
                         mj = mass[j]
                         term = pi_r2 + p[j] / (rho[j] * rho[j]) + visc
                         ax -= mj * term * gx

@@ -18,6 +18,7 @@ for none).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
@@ -45,7 +46,7 @@ class FluidTable:
 def _power(x, e):
     """x**e, by repeated squaring when ``e`` is a whole number from 0 to 16 (Tait's γ = 7:
     three products instead of a call to pow; round-off only)."""
-    if e >= 0.0 and e <= 16.0 and e == np.floor(e):
+    if e >= 0.0 and e <= 16.0 and e == math.floor(e):
         n = int(e)
         r = 1.0
         while n > 0:
@@ -58,27 +59,33 @@ def _power(x, e):
 
 
 @nb.njit(cache=True, inline="always")
-def eos_point(rho, u, f, code, gamma, rho0, b, chi, cv, pmin, entropy):
-    """``(p, c, T, s)`` of one particle of fluid type ``f`` at density ``rho`` [kg/m^3]
-    and internal energy ``u`` [J/kg] (``s`` only with ``entropy``, else 0). One power per
-    Tait particle: (ρ/ρ₀)^γ = (ρ/ρ₀)^(γ−1) · ρ/ρ₀."""
-    g = gamma[f]
-    T = u / cv[f]
+def eos_values(rho, u, code, g, rho0, b, chi, cv, pmin, entropy):
+    """``(p, c, T, s)`` at density ``rho`` [kg/m^3] and internal energy ``u`` [J/kg] for one
+    fluid's scalar parameters (``code`` 0 ideal gas, 1 Tait; ``s`` only with ``entropy``,
+    else 0). One power per Tait particle: (ρ/ρ₀)^γ = (ρ/ρ₀)^(γ−1) · ρ/ρ₀. Scalars and
+    ``math`` only: the CUDA kernels call this same function (:mod:`mesosteel.gpu.sph_cuda`)."""
+    T = u / cv
     s = 0.0
-    if code[f] == 0:
+    if code == 0:
         ui = max(u, 0.0)
         p = (g - 1.0) * rho * ui
-        c = np.sqrt(g * (g - 1.0) * ui)
+        c = math.sqrt(g * (g - 1.0) * ui)
         if entropy:
-            s = cv[f] * np.log(p / rho**g) if p > 0.0 else -np.inf
+            s = cv * math.log(p / rho**g) if p > 0.0 else -math.inf
     else:
-        x = rho / rho0[f]
+        x = rho / rho0
         xg1 = _power(x, g - 1.0)
-        p = max(b[f] * (xg1 * x - 1.0) + chi[f], pmin[f])
-        c = np.sqrt(g * b[f] / rho0[f] * xg1)
+        p = max(b * (xg1 * x - 1.0) + chi, pmin)
+        c = math.sqrt(g * b / rho0 * xg1)
         if entropy:
-            s = cv[f] * np.log(T) if T > 0.0 else 0.0
+            s = cv * math.log(T) if T > 0.0 else 0.0
     return p, c, T, s
+
+
+@nb.njit(cache=True, inline="always")
+def eos_point(rho, u, f, code, gamma, rho0, b, chi, cv, pmin, entropy):
+    """:func:`eos_values` of fluid type ``f`` from the per-fluid parameter arrays."""
+    return eos_values(rho, u, code[f], gamma[f], rho0[f], b[f], chi[f], cv[f], pmin[f], entropy)
 
 
 @nb.njit(cache=True, parallel=True)

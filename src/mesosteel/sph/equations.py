@@ -61,6 +61,27 @@ def summation_density(pos, mass, kind, offsets, idx, length, periodic, kcode, h,
 
 
 @nb.njit(cache=True, inline="always")
+def monaghan_viscosity(vdotr, r2, h, eta2, cbar, inv_rhobar, alpha, beta):
+    """Monaghan's artificial viscosity Π_ij of Eq. 4.51 for an approaching pair
+    (v_ij·r_ij < 0), with φ_ij = h v·r/(r² + η²), η² = 0.01h² (docs/thesis-notes.md §4.3).
+
+    ``vdotr`` [m²/s], ``r2`` [m²], ``h`` [m], ``cbar`` mean sound speed [m/s],
+    ``inv_rhobar`` 1/ρ̄_ij [m³/kg]. Returns (Π_ij [m⁵/(kg s²)], −φ_ij [m/s]); −φ_ij enters
+    the time-step limit."""
+    phi = h * vdotr / (r2 + eta2)
+    return (-alpha * cbar * phi + beta * phi * phi) * inv_rhobar, -phi
+
+
+@nb.njit(cache=True, inline="always")
+def lennard_jones_over_r(r2, d_m2_s2, r0_m):
+    """The virtual-wall repulsion of Eq. 4.58 divided by r: D((r₀/r)¹² − (r₀/r)⁶)/r² [1/s²];
+    times the separation vector it is the acceleration [m/s²]. Applied for r < r₀ only."""
+    q2 = (r0_m * r0_m) / r2
+    q6 = q2 * q2 * q2
+    return d_m2_s2 * (q6 * q6 - q6) / r2
+
+
+@nb.njit(cache=True, inline="always")
 def _chunk(k, nchunk, n):
     """Slots ``[lo, hi)`` of chunk ``k`` of ``nchunk`` over ``n`` slots."""
     return k * n // nchunk, (k + 1) * n // nchunk
@@ -379,9 +400,7 @@ def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, v
                     if kt == 2:  # virtual neighbour: its terms go to s only
                         if ks == 0:
                             if r < lj_r0:
-                                q2 = (lj_r0 * lj_r0) / r2
-                                q6 = q2 * q2 * q2
-                                f = lj_d * (q6 * q6 - q6) / r2
+                                f = lennard_jones_over_r(r2, lj_d, lj_r0)
                                 ax += f * dx
                                 ay += f * dy
                                 az += f * dz
@@ -406,10 +425,7 @@ def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, v
                     visc = 0.0
                     mphi = 0.0
                     if vdotr < 0.0:
-                        phi = h * vdotr / (r2 + eta2)
-                        cbar = 0.5 * (ci + c[t])
-                        visc = (-alpha * cbar * phi + beta * phi * phi) * irb
-                        mphi = -phi
+                        visc, mphi = monaghan_viscosity(vdotr, r2, h, eta2, 0.5 * (ci + c[t]), irb, alpha, beta)
                         if mphi > pm:
                             pm = mphi
                     pt_r2 = p_r2[t]
