@@ -105,6 +105,7 @@ def _terms(expr, subs, y, T, se, what):
     expr = se.expand(expr)
     args = expr.args if isinstance(expr, se.Add) else (expr,)
     lnT = se.log(T)
+    index = {s: i for i, s in enumerate(subs)}
     out = []
     for term in args:
         coef = 1.0
@@ -126,8 +127,8 @@ def _terms(expr, subs, y, T, se, what):
                 m += ie
             elif base == lnT:
                 n += ie
-            elif base in subs:
-                e[subs.index(base)] += ie
+            elif base in index:
+                e[index[base]] += ie
             elif not base.free_symbols:
                 coef *= float(base) ** ie
             else:
@@ -166,9 +167,11 @@ def build_template(dbf, phase: str, elements) -> dict:
     a, b = (float(r) for r in model.site_ratios)
     T = v.T
     y = se.Symbol("y_C")
-    ysub = [v.Y(phase, 0, e) for e in subs_el]
+    # plain symbols for the substitutional site fractions (pycalphad's compare slowly);
     # pressure fixed at 1 atm (the default of pycalphad's calculate)
+    ysub = [se.Symbol(f"y_{e}") for e in subs_el]
     rep = {v.Y(phase, 1, "C"): y, v.Y(phase, 1, "VA"): 1 - y, v.P: se.Float(101325.0)}
+    rep.update({v.Y(phase, 0, e): s for e, s in zip(subs_el, ysub)})
     fields = {"G": (model.models["ref"] + model.models["xsmix"]).xreplace(rep)}
     afm = ph.model_hints.get("ihj_magnetic_afm_factor", 0.0)
     p = ph.model_hints.get("ihj_magnetic_structure_factor", 0.0)

@@ -84,7 +84,8 @@ class Steel:
     alpha, gamma : numpy.ndarray
         Packed kernel vectors of ferrite and austenite (:func:`mesosteel.thermo.paraeq.g_mu_d2`).
     cementite : numpy.ndarray or None
-        The same for cementite where the database has it (``cementite_error`` says why not).
+        The same for cementite where the database has it (``cementite_error`` says why not);
+        built on first use.
     """
 
     def __init__(self, composition, unit: str = "wt%", tdb: str | Path | None = None):
@@ -132,15 +133,30 @@ class Steel:
         for ph in (ALPHA, GAMMA):
             self.packed[ph] = self._pack(ph)
         self.alpha, self.gamma = self.packed[ALPHA], self.packed[GAMMA]
-        self.cementite, self.cementite_error = None, None
-        cem = next((c for c in CEMENTITE_NAMES if c in self.db_summary["phases"]), None)
-        if cem is None:
-            self.cementite_error = "the TDB has no cementite phase"
-        else:
-            try:
-                self.cementite = self.packed["CEMENTITE"] = self._pack(cem)
-            except TDBError as err:
-                self.cementite_error = str(err)
+        self._cementite = None
+
+    def _cementite_pack(self):
+        """(vector or None, error or None) of cementite, built on first use."""
+        if self._cementite is None:
+            cem = next((c for c in CEMENTITE_NAMES if c in self.db_summary["phases"]), None)
+            if cem is None:
+                self._cementite = (None, "the TDB has no cementite phase")
+            else:
+                try:
+                    self._cementite = (self._pack(cem), None)
+                    self.packed["CEMENTITE"] = self._cementite[0]
+                except TDBError as err:
+                    self._cementite = (None, str(err))
+        return self._cementite
+
+    @property
+    def cementite(self):
+        """Packed kernel vector of cementite, or None (then :attr:`cementite_error` says why)."""
+        return self._cementite_pack()[0]
+
+    @property
+    def cementite_error(self):
+        return self._cementite_pack()[1]
 
     def _pack(self, phase: str) -> np.ndarray:
         # one template per phase and database, of all its substitutional elements: absent
