@@ -202,3 +202,33 @@ def test_fixed_temperature_vector_equals_full_kernels():
             full = np.array([pe.g_mu_d2(P, xi, T) for xi in x])
             fixed = np.array([pe.g_mu_d2(Q, xi, T) for xi in x])
             np.testing.assert_allclose(fixed, full, rtol=1e-12, atol=1e-8)
+
+
+def _cuda_check(mode, thermo_cache):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = dict(os.environ, MESOSTEEL_CACHE=thermo_cache)
+    if mode == "sim":
+        env["NUMBA_ENABLE_CUDASIM"] = "1"
+    script = Path(__file__).with_name("paraeq_cuda_check.py")
+    return subprocess.run([sys.executable, str(script), mode], env=env, capture_output=True, text=True, timeout=600)
+
+
+def test_kernels_through_cuda_twin_layer_in_simulator(thermo_cache):
+    pytest.importorskip("numba_cuda")
+    r = _cuda_check("sim", thermo_cache)
+    assert r.returncode == 0, r.stderr[-2000:]
+    # the simulator runs the same Python source in float64: equal to rounding
+    assert float(r.stdout.split()[-1]) < 1e-12
+
+
+@pytest.mark.slow
+def test_kernels_compile_to_ptx(thermo_cache):
+    pytest.importorskip("numba_cuda")
+    r = _cuda_check("ptx", thermo_cache)
+    if r.returncode == 3:
+        pytest.skip(r.stdout.strip())
+    assert r.returncode == 0 and "ptx ok" in r.stdout, r.stderr[-2000:]
