@@ -435,14 +435,16 @@ def _magnetic(P, r, Bv, y, T):
         d2bm /= afm
     if tc == T:
         return 0.0, 0.0, 0.0
-    den = tc + 1e-9
-    tau = T / den
+    iden = 1.0 / (tc + 1e-9)
+    tau = T * iden
     g, dg, d2g = _hj_g_c(tau, P[H_IA], P[H_C1], P[H_C2])
-    dtau = -tau * dtc / den
-    d2tau = tau * (2.0 * dtc * dtc / (den * den) - d2tc / den)
+    q = dtc * iden
+    dtau = -tau * q
+    d2tau = tau * (2.0 * q * q - d2tc * iden)
     lb = math.log1p(bm)
-    dlb = dbm / (1.0 + bm)
-    d2lb = d2bm / (1.0 + bm) - dlb * dlb
+    ib = 1.0 / (1.0 + bm)
+    dlb = dbm * ib
+    d2lb = d2bm * ib - dlb * dlb
     RT = P[H_R] * T
     m = RT * lb * g
     dm = RT * (dlb * g + lb * dg * dtau)
