@@ -173,3 +173,12 @@ def test_driving_force_is_delta_g_per_substitutional_volume(steel):
     x, T = 0.03, 500.0
     dg = _pyc_gm(steel, "BCC_A2", x, T)[0] - _pyc_gm(steel, "FCC_A1", x, T)[0]
     assert steel.driving_force(x, T, molar_volume=7.1e-6) == pytest.approx(dg / (1 - x) / 7.1e-6, rel=1e-10)
+
+
+def test_cli_steel_json_is_valid(capsys):
+    import json
+
+    assert main(["thermo", "steel", "--composition", "C=0.01,Mn=0.015,Si=0.01", "--unit", "mole",
+                 "--out", "", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["x_C"] == 0.01 and res["Ms_K"] < res["Bs_K"] <= res["T0prime_K"] < res["T0_K"]

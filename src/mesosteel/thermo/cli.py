@@ -117,6 +117,17 @@ def _steel_report(steel, stored_energy: float) -> dict:
     }
 
 
+def _finite(v):
+    """NaN → None, recursively (JSON has no NaN)."""
+    if isinstance(v, dict):
+        return {k: _finite(u) for k, u in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_finite(u) for u in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
 def _cmd_steel(args: argparse.Namespace) -> int:
     from . import diagram
     from .steel import Steel
@@ -129,7 +140,7 @@ def _cmd_steel(args: argparse.Namespace) -> int:
         return 2
     res = _steel_report(steel, args.stored_energy)
     if args.json:
-        print(json.dumps(res, indent=2, default=lambda v: None))
+        print(json.dumps(_finite(res), indent=2))
     else:
         comp = ", ".join(f"{k}={v:.5f}" for k, v in sorted(steel.x.items()))
         print(f"steel (mole fractions): {comp}")
