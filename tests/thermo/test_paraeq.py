@@ -81,7 +81,7 @@ def test_kernels_match_pycalphad(dbf, name):
     for phase in ("BCC_A2", "FCC_A1"):
         xx, TT, g_calc, (gm, d1, d2) = _reference(dbf, steel, phase)
         g, mu_m, mu_c, d2g = steel.properties(phase, xx, TT)
-        # the bar, 1e-6 J/mol; float64 rounding of |G| ~ 5e4 J/mol is ~1e-10 J/mol
+        # required accuracy 1e-6 J/mol; float64 rounding of |G| ~ 5e4 J/mol is ~1e-10 J/mol
         assert np.max(np.abs(g - g_calc)) < 1e-6, phase
         assert np.max(np.abs(g - gm)) < 1e-6, phase
         mu_c_ref = gm + (1.0 - xx) * d1
