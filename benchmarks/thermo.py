@@ -88,6 +88,12 @@ def steel_part(args) -> None:
     _all_props(db.bcc, db.fcc, x[:10], T[:10], out[:, :10])
     xf = np.minimum(x, 0.05)
     t_fec = best_of(lambda: _all_props(db.bcc, db.fcc, xf, T, out), args.repeats)
+    # CPU time of the process (all threads): on a shared VM a rate that waiting does not
+    # lower; n / (CPU time / threads) is what the threads would do with their cores to
+    # themselves (a proxy: spin-waiting and steal time still count)
+    nt = numba.get_num_threads()
+    c_pe = best_of(lambda: _steel_props(steel.alpha, steel.gamma, x, T, out), args.repeats, time.process_time)
+    c_fec = best_of(lambda: _all_props(db.bcc, db.fcc, xf, T, out), args.repeats, time.process_time)
     # pycalphad: G of both phases at the steel's site fractions, paired (x_i, T_i)
     dbf = tdb.load_database(steel.tdb_path)
     subs = sorted(e for e in steel.x if e != "C")
@@ -115,17 +121,19 @@ def steel_part(args) -> None:
           f"kernel compile/cache load {t_compile:.2f} s")
     print(f"numba PE  G, mu_C, d2G of BCC+FCC : {args.n:.3g} points in {t_pe:.3f} s = {rate_pe:.3g} points/s")
     print(f"numba PE  same at fixed T (at_temperature vectors): {args.n / t_pe_fix:.3g} points/s")
+    print(f"CPU-time rates (n / (CPU s / {nt} threads)): PE {nt * args.n / c_pe:.3g}, Fe-C "
+          f"{nt * args.n / c_fec:.3g} points/s; PE/Fe-C {c_fec / c_pe:.3g}")
     print(f"numba Fe-C (same points, x<=0.05) : {args.n / t_fec:.3g} points/s; PE/Fe-C {rate_pe * t_fec / args.n:.3g}")
     print(f"pycalphad calculate G of BCC+FCC, paired: {rate_pyc_pair:.3g} points/s "
           f"(max |dG| vs mesosteel {dev:.2g} J/mol); ratio numba PE/pycalphad {rate_pe / rate_pyc_pair:.3g}x")
 
 
-def best_of(f, repeats):
+def best_of(f, repeats, clock=time.perf_counter):
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         f()
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return min(times)
 
 
