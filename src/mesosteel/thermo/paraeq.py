@@ -105,6 +105,7 @@ def _terms(expr, subs, y, T, se, what):
     expr = se.expand(expr)
     args = expr.args if isinstance(expr, se.Add) else (expr,)
     lnT = se.log(T)
+    index = {s: i for i, s in enumerate(subs)}
     out = []
     for term in args:
         coef = 1.0
@@ -126,8 +127,8 @@ def _terms(expr, subs, y, T, se, what):
                 m += ie
             elif base == lnT:
                 n += ie
-            elif base in subs:
-                e[subs.index(base)] += ie
+            elif base in index:
+                e[index[base]] += ie
             elif not base.free_symbols:
                 coef *= float(base) ** ie
             else:
@@ -166,9 +167,11 @@ def build_template(dbf, phase: str, elements) -> dict:
     a, b = (float(r) for r in model.site_ratios)
     T = v.T
     y = se.Symbol("y_C")
-    ysub = [v.Y(phase, 0, e) for e in subs_el]
+    # plain symbols for the substitutional site fractions (pycalphad's compare slowly);
     # pressure fixed at 1 atm (the default of pycalphad's calculate)
+    ysub = [se.Symbol(f"y_{e}") for e in subs_el]
     rep = {v.Y(phase, 1, "C"): y, v.Y(phase, 1, "VA"): 1 - y, v.P: se.Float(101325.0)}
+    rep.update({v.Y(phase, 0, e): s for e, s in zip(subs_el, ysub)})
     fields = {"G": (model.models["ref"] + model.models["xsmix"]).xreplace(rep)}
     afm = ph.model_hints.get("ihj_magnetic_afm_factor", 0.0)
     p = ph.model_hints.get("ihj_magnetic_structure_factor", 0.0)
@@ -432,14 +435,16 @@ def _magnetic(P, r, Bv, y, T):
         d2bm /= afm
     if tc == T:
         return 0.0, 0.0, 0.0
-    den = tc + 1e-9
-    tau = T / den
+    iden = 1.0 / (tc + 1e-9)
+    tau = T * iden
     g, dg, d2g = _hj_g_c(tau, P[H_IA], P[H_C1], P[H_C2])
-    dtau = -tau * dtc / den
-    d2tau = tau * (2.0 * dtc * dtc / (den * den) - d2tc / den)
+    q = dtc * iden
+    dtau = -tau * q
+    d2tau = tau * (2.0 * q * q - d2tc * iden)
     lb = math.log1p(bm)
-    dlb = dbm / (1.0 + bm)
-    d2lb = d2bm / (1.0 + bm) - dlb * dlb
+    ib = 1.0 / (1.0 + bm)
+    dlb = dbm * ib
+    d2lb = d2bm * ib - dlb * dlb
     RT = P[H_R] * T
     m = RT * lb * g
     dm = RT * (dlb * g + lb * dg * dtau)
