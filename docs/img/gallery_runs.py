@@ -30,8 +30,8 @@ RUNS = {
     "martensite_single_plate": ({"run.steps": 450}, "variant", (20, -50)),
     "martensite_24_variants": ({}, "variant", (30, -60)),
     "martensite_24_variants_stress": ({}, "variant", (30, -60)),
-    "martensite_two_grains": ({"grid.shape": [100, 100, 100], "run.steps": 1000}, "grain", (25, -20)),
-    "martensite_boundary_nuclei": ({"run.steps": 1000}, "variant", (25, -60)),
+    "martensite_two_grains": ({"grid.shape": [100, 100, 100], "run.steps": 400}, "variant", (25, -20)),
+    "martensite_boundary_nuclei": ({"run.steps": 600}, "variant", (25, -60)),
     "martensite_stress_none": ({"grid.shape": [64, 64, 64], "run.steps": 250}, "variant", (20, -50)),
     "martensite_stress_biaxial": ({"grid.shape": [64, 64, 64], "run.steps": 250}, "variant", (20, -50)),
     "martensite_stress_hydrostatic": ({"grid.shape": [64, 64, 64], "run.steps": 250}, "variant", (20, -50)),
@@ -45,6 +45,9 @@ RUNS = {
     "bainite_incomplete_reaction": ({}, "subunit", (25, -60)),
 }
 
+#: carbon slices other than the default (the z plane with the most ferrite)
+SLICES = {"bainite_single_subunit": "x=32"}
+
 KEYS = ("martensite_fraction", "n_plates", "n_plates_grown", "mean_measured_aspect_ratio", "bainite_fraction",
         "n_subunits", "n_sheaves", "x_austenite_mean", "x_ferrite_mean", "x_T0prime", "boundary_nuclei",
         "autocatalytic_nuclei", "steps", "wall_time_s")
@@ -53,7 +56,7 @@ KEYS = ("martensite_fraction", "n_plates", "n_plates_grown", "mean_measured_aspe
 def draw(name: str, outdir: Path) -> None:
     _, colour, (elev, azim) = RUNS[name]
     pics = render_run(outdir / name, colour_by=colour, out=outdir / name / "render", elev=elev, azim=azim,
-                      dpi=100)
+                      slice_spec=SLICES.get(name), dpi=100)
     IMG.mkdir(parents=True, exist_ok=True)
     shutil.copy(pics[0], IMG / f"{name}.png")
     if len(pics) > 1:

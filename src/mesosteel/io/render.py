@@ -304,7 +304,8 @@ def render_isosurface(path: Path, rf: RunFrame, colour_by: str | None, *, field:
         setter(f"{name} [cells]")
     unit = frame.length_unit
     cell = f"Δx = {dx[0]:.3g} {unit}" if unit != "grid" else "grid units"
-    what = f"{field} = {level:g}" + (f", coloured by {colour_by}" if colour_by else "")
+    named = rf.plate_word if colour_by == "plate" else colour_by
+    what = f"{field} = {level:g}" + (f", coloured by {named}" if colour_by else "")
     tu = f" {rf.time_unit}" if rf.time_unit else ""
     ax.set_title(f"{what}\nstep {rf.step}, t = {rf.time:.4g}{tu}, {shape[0]}×{shape[1]}×{shape[2]} cells, {cell}",
                  fontsize=9)
