@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -42,7 +41,7 @@ RUNS = {
                             "subunits.lifetime_steps": 1500, "autocatalysis.every": 200}, "sheaf", (25, -60)),
     "bainite_two_sheaves": ({"grid.shape": [64, 64, 64], "run.steps": 3000, "subunits.lifetime_steps": 1500},
                             "sheaf", (25, -60)),
-    "bainite_incomplete_reaction": ({}, "subunit", (25, -60)),
+    "bainite_incomplete_reaction": ({}, "sheaf", (25, -60)),
 }
 
 #: carbon slices other than the default (the z plane with the most ferrite)
@@ -58,9 +57,17 @@ def draw(name: str, outdir: Path) -> None:
     pics = render_run(outdir / name, colour_by=colour, out=outdir / name / "render", elev=elev, azim=azim,
                       slice_spec=SLICES.get(name), dpi=100)
     IMG.mkdir(parents=True, exist_ok=True)
-    shutil.copy(pics[0], IMG / f"{name}.png")
+    _small_png(pics[0], IMG / f"{name}.png")
     if len(pics) > 1:
-        shutil.copy(pics[-1], IMG / f"{name}-carbon.png")
+        _small_png(pics[-1], IMG / f"{name}-carbon.png")
+
+
+def _small_png(src: Path, dst: Path) -> None:
+    """A 256-colour copy (a third of the size, no visible change) for the repository."""
+    from PIL import Image
+
+    with Image.open(src) as im:
+        im.convert("RGB").quantize(256).save(dst, optimize=True)
 
 
 def one(name: str, outdir: Path) -> dict:
