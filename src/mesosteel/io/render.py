@@ -25,6 +25,7 @@ from ..errors import MesosteelError
 from ..model import GridFrame
 from .atomic import atomic_write
 from .frames import list_outputs, load_frame
+from .preview import _figure as _plt
 
 #: what ``--colour-by`` accepts: the column of the plate table it reads
 COLOUR_COLUMNS = {"variant": "variant", "plate": "plate_id", "subunit": "plate_id", "sheaf": "sheaf",
@@ -137,7 +138,6 @@ class RunFrame:
     step: int
     time: float
     time_unit: str
-    model: str
     table: dict[int, dict[str, int]]
     plate_word: str
     n_grains: int
@@ -165,7 +165,7 @@ def open_run(run_dir, step: int | None = None) -> RunFrame:
         match = [f for f in files if int(f.stem.split("_")[-1]) == step]
         if not match:
             raise RenderError(f"--step {step}: no output at that step; outputs are at steps "
-                                 + ", ".join(str(int(f.stem.split("_")[-1])) for f in files))
+                              + ", ".join(str(int(f.stem.split("_")[-1])) for f in files))
         path = match[0]
     frame, st, time = load_frame(path)
     if len(frame.shape) != 3:
@@ -174,19 +174,10 @@ def open_run(run_dir, step: int | None = None) -> RunFrame:
     s = json.loads(summary.read_text()) if summary.is_file() else {}
     table, word = _read_table(run_dir)
     n = _n_grains(run_dir, frame.fields["grain_id"]) if "grain_id" in frame.fields else 0
-    return RunFrame(run_dir, frame, st, time, s.get("time_unit", ""), s.get("model", ""), table, word, n)
+    return RunFrame(run_dir, frame, st, time, s.get("time_unit", ""), table, word, n)
 
 
 # ----------------------------------------------------------------------------------------
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _palette(n: int) -> np.ndarray:
     """``n`` distinct RGBA colours (matplotlib's qualitative tables, cycled)."""
     import matplotlib
