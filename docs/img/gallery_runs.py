@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -30,8 +29,8 @@ RUNS = {
     "martensite_single_plate": ({"run.steps": 450}, "variant", (20, -50)),
     "martensite_24_variants": ({}, "variant", (30, -60)),
     "martensite_24_variants_stress": ({}, "variant", (30, -60)),
-    "martensite_two_grains": ({"grid.shape": [100, 100, 100], "run.steps": 1000}, "grain", (25, -20)),
-    "martensite_boundary_nuclei": ({"run.steps": 1000}, "variant", (25, -60)),
+    "martensite_two_grains": ({"grid.shape": [100, 100, 100], "run.steps": 400}, "variant", (25, -20)),
+    "martensite_boundary_nuclei": ({"run.steps": 600}, "variant", (25, -60)),
     "martensite_stress_none": ({"grid.shape": [64, 64, 64], "run.steps": 250}, "variant", (20, -50)),
     "martensite_stress_biaxial": ({"grid.shape": [64, 64, 64], "run.steps": 250}, "variant", (20, -50)),
     "martensite_stress_hydrostatic": ({"grid.shape": [64, 64, 64], "run.steps": 250}, "variant", (20, -50)),
@@ -42,8 +41,11 @@ RUNS = {
                             "subunits.lifetime_steps": 1500, "autocatalysis.every": 200}, "sheaf", (25, -60)),
     "bainite_two_sheaves": ({"grid.shape": [64, 64, 64], "run.steps": 3000, "subunits.lifetime_steps": 1500},
                             "sheaf", (25, -60)),
-    "bainite_incomplete_reaction": ({}, "subunit", (25, -60)),
+    "bainite_incomplete_reaction": ({}, "sheaf", (25, -60)),
 }
+
+#: carbon slices other than the default (the z plane with the most ferrite)
+SLICES = {"bainite_single_subunit": "x=32"}
 
 KEYS = ("martensite_fraction", "n_plates", "n_plates_grown", "mean_measured_aspect_ratio", "bainite_fraction",
         "n_subunits", "n_sheaves", "x_austenite_mean", "x_ferrite_mean", "x_T0prime", "boundary_nuclei",
@@ -53,11 +55,19 @@ KEYS = ("martensite_fraction", "n_plates", "n_plates_grown", "mean_measured_aspe
 def draw(name: str, outdir: Path) -> None:
     _, colour, (elev, azim) = RUNS[name]
     pics = render_run(outdir / name, colour_by=colour, out=outdir / name / "render", elev=elev, azim=azim,
-                      dpi=100)
+                      slice_spec=SLICES.get(name), dpi=100)
     IMG.mkdir(parents=True, exist_ok=True)
-    shutil.copy(pics[0], IMG / f"{name}.png")
+    _small_png(pics[0], IMG / f"{name}.png")
     if len(pics) > 1:
-        shutil.copy(pics[-1], IMG / f"{name}-carbon.png")
+        _small_png(pics[-1], IMG / f"{name}-carbon.png")
+
+
+def _small_png(src: Path, dst: Path) -> None:
+    """A 256-colour copy (a third of the size, no visible change) for the repository."""
+    from PIL import Image
+
+    with Image.open(src) as im:
+        im.convert("RGB").quantize(256).save(dst, optimize=True)
 
 
 def one(name: str, outdir: Path) -> dict:
