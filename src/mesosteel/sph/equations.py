@@ -19,7 +19,7 @@ Equations, for fluid/fixed particles i and neighbours j (∇W = ∇_i W_ij, r = 
 - summation density, Eq. 4.5: ρ_i = Σ_j m_j W_ij (self term included);
 - continuity, Eq. 4.21: dρ_i/dt = ρ_i Σ_j (m_j/ρ̄_ij) v_ij·∇W;
 - momentum, Eqs 4.11, 4.25 with Monaghan's viscosity (Eq. 4.51, 0.01h² in the
-  denominator of φ as NOTES prescribes):
+  denominator of φ, docs/thesis-notes.md §4.3):
   dv_i/dt = −Σ_j m_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij) ∇W + g;
 - internal energy, Eq. 4.13 with the velocity divergence of Eq. B.4 and viscous heating:
   dU_i/dt = Σ_j m_j (P_i/ρ_i² + Π_ij/2) v_ij·∇W, which conserves Σ m (v²/2 + U) exactly

@@ -22,7 +22,7 @@ Notes
 -----
 Eq. 4.29 prints the Lucy gradient with 1/h³; differentiating Eq. 4.26 gives
 ``dW/dr = −12 α r (1 − r/h)² / h²`` (α already carries 1/h^dim), which is what is coded
-(the finite-difference test checks it). Eq. 4.30's last case reads r ≥ 2h (NOTES).
+(the finite-difference test checks it). Eq. 4.30's last case reads r ≥ 2h (docs/thesis-notes.md §4.1).
 
 The hot loops call :func:`kernel_w` / :func:`kernel_dwdr`, which branch on the integer
 ``Kernel.code`` so that one compiled pair loop serves every kernel. The kernels multiply by
