@@ -17,7 +17,9 @@ The halo counts give the cost model of a step on p ranks,
 
 with t_particle the 1-rank time per particle and step, N_r and H_r the owned and halo
 particles of rank r: the redundant work on the halo is what a slab decomposition pays for
-bit-identical results (each rank recomputes the pair chunks that straddle its cuts).
+bit-identical results (each rank recomputes the pair chunks that straddle its cuts);
+t_comm(p) ≈ 5 α + β · (bytes of the halo and cell-count messages), with α the latency of
+one small collective (measured here: column ``allreduce``).
 """
 from __future__ import annotations
 
@@ -48,11 +50,20 @@ def worker(case: str, steps: int, warm: int) -> None:
     comm.Barrier()
     wall = time.perf_counter() - t0
     pos = m.state_arrays().get("pos")  # collective: global arrays on rank 0
+    # the latency of one small collective (what each of the ~5 per step costs at least)
+    lat = 0.0
+    if comm.size > 1:
+        x = np.zeros(4)
+        comm.Barrier()
+        t1 = time.perf_counter()
+        for _ in range(200):
+            comm.allreduce(x)
+        lat = (time.perf_counter() - t1) / 200
     stats = m._dd.stats(m) if m._dd is not None else {"particles_per_rank": [int(m.pos.shape[0])],
                                                         "halo_particles_per_rank": [0], "migrated": 0, "recuts": 0}
     if comm.rank == 0:
         print(json.dumps({"ranks": comm.size, "wall_s": wall, "steps": steps, "particles": int(pos.shape[0]),
-                          "sim_time_s": float(m.time), "dt_s": float(m.dt),
+                          "sim_time_s": float(m.time), "dt_s": float(m.dt), "collective_s": lat,
                           "hash": hashlib.sha1(np.ascontiguousarray(pos).tobytes()).hexdigest()[:12], **stats}))
 
 
@@ -81,12 +92,12 @@ def main() -> None:
         rows.append(json.loads(out.strip().splitlines()[-1]))
     base = rows[0]["wall_s"]
     print(f"{'ranks':>5} {'s/step':>9} {'particle-steps/s':>17} {'speed-up':>8} {'particles/rank':>22} "
-          f"{'halo/rank':>22} {'migrated':>8} {'hash':>13}")
+          f"{'halo/rank':>22} {'migrated':>8} {'allreduce':>10} {'hash':>13}")
     for r in rows:
         n = r["particles"]
         print(f"{r['ranks']:>5} {r['wall_s'] / r['steps']:>9.4f} {n * r['steps'] / r['wall_s']:>17.3e} "
               f"{base / r['wall_s']:>8.2f} {str(r['particles_per_rank']):>22} {str(r['halo_particles_per_rank']):>22} "
-              f"{r['migrated']:>8} {r['hash']:>13}")
+              f"{r['migrated']:>8} {r['collective_s'] * 1e3:>8.3f}ms {r['hash']:>13}")
     same = all(r["hash"] == rows[0]["hash"] for r in rows)
     print(f"final positions identical on every rank count: {same}; load now {os.getloadavg()[0]:.1f}")
 

@@ -26,14 +26,14 @@ if MPIEXEC is None:
 
 DX = 0.05
 
-# a closed tank: fixed-particle floor and side walls, a virtual-particle ramp, reflective box,
-# water under a lighter oil layer, and a floating rigid block (continuity, XSPH with wall
-# friction, Verlet)
+# a closed tank: fixed-particle floor and side walls, a virtual-particle ramp, a reflective
+# segment, reflective box, water under a lighter oil layer, and a floating rigid block
+# (continuity, XSPH with wall friction, a speed cap, Verlet)
 TANK = {
     "model": "sph", "name": "tank",
     "run": {"steps": 12, "output_every": 6, "checkpoint_every": 6, "previews": "none"},
     "sph": {"dimension": 2, "kernel": "wendland_c2", "h_m": 1.3 * DX, "density": "continuity", "av_alpha": 0.1,
-            "av_beta": 0.0, "xsph_epsilon": 0.3, "record_every": 3},
+            "av_beta": 0.0, "xsph_epsilon": 0.3, "record_every": 3, "max_speed_m_s": 1.4},
     "fluids": {"water": {"eos": "tait", "rho0_kg_m3": 1000.0, "c0_m_s": 20.0, "gamma": 7.0},
                "oil": {"eos": "tait", "rho0_kg_m3": 800.0, "c0_m_s": 20.0, "gamma": 7.0}},
     "domain": {"lo_m": [0.0, 0.0], "hi_m": [2.0, 1.2], "boundary": "reflective"},
@@ -50,7 +50,8 @@ TANK = {
         {"kind": "fixed", "fluid": "water", "lo_m": [-0.1, 0.0], "hi_m": [0.0, 1.2], "spacing_m": DX,
          "density_kg_m3": 1000.0},
     ],
-    "obstacle": [{"start_m": [1.6, 0.0], "end_m": [2.0, 0.5], "boundary": "virtual"}],
+    "obstacle": [{"start_m": [1.6, 0.0], "end_m": [2.0, 0.5], "boundary": "virtual"},
+                 {"start_m": [1.5, 0.9], "end_m": [2.0, 0.7], "boundary": "reflective"}],
 }
 
 # a periodic channel (x periodic, reflective y) of two fluids in the multiphase form with
@@ -110,7 +111,7 @@ def _same_run(ref: Path, got: Path, n: int) -> None:
     sa = json.loads((ref / "summary.json").read_text())
     sb = json.loads((got / "summary.json").read_text())
     assert sb["ranks"] == n
-    for k in ("energy", "energy_drift_rel", "bodies", "bubble", "mass_kg", "reflections", "particles"):
+    for k in ("energy", "energy_drift_rel", "bodies", "bubble", "mass_kg", "reflections", "speed_caps", "particles"):
         assert sa.get(k) == sb.get(k), (n, k)
     dec = sb["decomposition"]
     assert sum(dec["particles_per_rank"]) == sa["particles"] + sa["virtual_particles"]
