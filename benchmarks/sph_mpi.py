@@ -98,6 +98,16 @@ def main() -> None:
         print(f"{r['ranks']:>5} {r['wall_s'] / r['steps']:>9.4f} {n * r['steps'] / r['wall_s']:>17.3e} "
               f"{base / r['wall_s']:>8.2f} {str(r['particles_per_rank']):>22} {str(r['halo_particles_per_rank']):>22} "
               f"{r['migrated']:>8} {r['collective_s'] * 1e3:>8.3f}ms {r['hash']:>13}")
+    # the cost model on a cluster: the measured work per particle, owned and halo counts,
+    # and ~5 collectives of a fabric's latency per step (the halo bytes: 15 float64 per particle)
+    t_part = base / rows[0]["steps"] / rows[0]["particles"]
+    for alpha, beta, fabric in ((2e-6, 1 / 10e9, "InfiniBand (2 us, 10 GB/s)"), (30e-6, 1 / 1e9, "Ethernet (30 us, 1 GB/s)")):
+        pred = []
+        for r in rows:
+            work = max(a + b for a, b in zip(r["particles_per_rank"], r["halo_particles_per_rank"]))
+            t = t_part * work + (5 * alpha + beta * 15 * 8 * max(r["halo_particles_per_rank"]) if r["ranks"] > 1 else 0.0)
+            pred.append(f"{r['ranks']}: {base / rows[0]['steps'] / t:.2f}x")
+        print(f"predicted speed-up on {fabric}: " + ", ".join(pred))
     same = all(r["hash"] == rows[0]["hash"] for r in rows)
     print(f"final positions identical on every rank count: {same}; load now {os.getloadavg()[0]:.1f}")
 

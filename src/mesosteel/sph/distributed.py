@@ -269,7 +269,8 @@ class SlabDecomposition:
         idx = np.searchsorted(H.gid, model.gid)
         rho[:] = H.rho[idx]
         for k in ("p", "c", "T", "acc", "dudt", "drhodt", "dvx", "phimax", "grad_v", "sigma", "phi", "gradc", "dsdt"):
-            getattr(model, k)[:] = getattr(H, k)[idx]
+            if getattr(H, k) is not None:
+                getattr(model, k)[:] = getattr(H, k)[idx]
 
     @staticmethod
     def _pack(model, pos, vel, u, rho) -> np.ndarray:
@@ -294,13 +295,14 @@ class SlabDecomposition:
 
         n = held.shape[0]
         c = np.ascontiguousarray
+        tensors = model.multiphase or model.viscous  # the stress passes' arrays, else unused
         return SimpleNamespace(
             pos=c(held[:, 0:3]), vel=c(held[:, 3:6]), u=c(held[:, 6]), rho=c(held[:, 7]), mass=c(held[:, 8]),
             p=c(held[:, 9]), c=c(held[:, 10]), T=c(held[:, 11]), gid=held[:, 12].astype(np.int64),
             kind=held[:, 13].astype(np.int8), ftype_eos=held[:, 14].astype(np.int64),
             acc=np.zeros((n, 3)), dudt=np.zeros(n), drhodt=np.zeros(n), dvx=np.zeros((n, 3)), phimax=np.zeros(n),
-            grad_v=np.zeros((n, 3, 3)), sigma=np.zeros((n, 3, 3)), phi=np.zeros(n), gradc=np.zeros((n, 3)),
-            dsdt=np.zeros(n))
+            grad_v=np.zeros((n, 3, 3)) if tensors else None, sigma=np.zeros((n, 3, 3)) if tensors else None,
+            phi=np.zeros(n), gradc=np.zeros((n, 3)) if model.colour_type >= 0 else None, dsdt=np.zeros(n))
 
     def stats(self, model) -> dict:
         """Counts of the decomposition, summed or extreme over the ranks (collective)."""

@@ -305,6 +305,10 @@ def _displace_by_rigid(parts: list[tuple]) -> list[tuple]:
     return out
 
 
+# the per-particle arrays that the energies, front and entropy read
+_BOOKKEEPING = ("pos", "vel", "mass", "u", "kind", "ds")
+
+
 def _on_root(empty, names=None):
     """A bookkeeping method that reads the whole particle set: on a distributed run it runs
     on rank 0 over the arrays gathered in global-id order (the serial bits; only the
@@ -1167,7 +1171,7 @@ class SPH(Model):
         """The serial index of local particle ``i``."""
         return int(self.gid[i]) if self._dd is not None else int(i)
 
-    @_on_root(dict)
+    @_on_root(dict, _BOOKKEEPING)
     def diagnostics(self) -> dict[str, float]:
         e = self.energies()
         out = dict(e)
@@ -1186,7 +1190,7 @@ class SPH(Model):
             out["decomposition"] = dd
         return out
 
-    @_on_root(dict)
+    @_on_root(dict, _BOOKKEEPING)
     def _summary(self) -> dict:
         e = self.energies()
         real = self.kind != VIRTUAL
