@@ -435,3 +435,4 @@ class BainiteCuda(_PlateSteps, Bainite):
             flags[first + np.flatnonzero(stop)] = 1
             release_device(d["phi"], d["ids"], d["base_ids"], _cuda().to_device(flags))
             d["active"].copy_to_device(self.active)
+            self._boundary_list = None  # released cells may return to id 0 (boundary list rescanned)

@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
+import numba
 import numpy as np
 from pydantic import Field, model_validator
 
@@ -48,8 +49,9 @@ from ..model import GridFrame, choose_dt
 from ..parallel.comm import allreduce_array
 from . import martensite_theory as th
 from .base import kernel_threads
-from .bainite_kernel import (carbon_potential, carbon_update, driving_force_field, fast_potential_ok,
-                             phase_planes, phi_step)
+from .bainite_kernel import (carbon_potential, carbon_potential_tiles, carbon_update, carbon_update_tiles,
+                             driving_force_field, fast_potential_ok, ferrite_cells, phase_planes, phi_step,
+                             phi_tiles, plate_volumes)
 from .martensite import (AnalysisConfig, GrainsConfig, Martensite, MartensiteGridConfig,
                          PhaseFieldConfig, _sym6)
 from .martensite_kernel import isotropic_weights
@@ -326,6 +328,9 @@ class Bainite(Martensite):
         which = "phi" if self.dt_limit_phi <= self.dt_limit_carbon else "carbon"
         self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety,
                             what=f"the bainite model (limited by the {which} equation)")
+        # tiles wrap along the axes where carbon is periodic (x only when one rank holds it)
+        self._init_tiles(tuple(self.cgrid.boundary[ax] == "periodic" and (ax != "x" or not self.cgrid.distributed)
+                               for ax in ("x", "y", "z")))
         self._nucleate(0)
 
     # ----------------------------------------------------------------------------------
@@ -496,8 +501,9 @@ class Bainite(Martensite):
         ac = self.case.autocatalysis
         g = self.grid
         ids = g.interior(self.ids)
-        phi = g.interior(self.phi)
         cint = g.interior(self.c)
+        # the ferrite cells (φ > 0.5) of all sub-units in C order, and their ids: one scan
+        fer, fer_id = None, None
         shape = np.array(g.global_shape)
         first = self.n_grains + 1
         lo, hi = ac.distance_cells
@@ -507,7 +513,9 @@ class Bainite(Martensite):
                 continue
             if ac.sequential and np.any(self.active[first + members]):
                 continue
-            cells = np.flatnonzero(np.isin(ids, first + members) & (phi > 0.5))
+            if fer is None:
+                fer, fer_id = ferrite_cells(self.phi, self.ids, first)
+            cells = fer[np.isin(fer_id, first + members)]
             total, off = self._list_offset(cells)
             if total == 0:
                 continue
@@ -551,15 +559,16 @@ class Bainite(Martensite):
 
     # ----------------------------------------------------------------------------------
     def advance(self, nsteps: int) -> None:
+        self._resume_tiles()
         with kernel_threads(self.grid.n_cells):   # one thread on small grids (pf.base)
             self._advance(nsteps)
+
+    _BUFFERS = (("phi", "_phi2"), ("ids", "_ids2"), ("c", "_c2"))
 
     def _advance(self, nsteps: int) -> None:
         rec = self.case.analysis.record_every
         pf, cb = self.case.phase_field, self.case.carbon
-        sub = self.case.subunits
-        first = self.n_grains + 1
-        hit_r2 = sub.boundary_clearance_cells**2
+        hit_r2 = self.case.subunits.boundary_clearance_cells**2
         constant = 1 if cb.mobility == "constant" else 0
         Mc = float(cb.constant_mobility or 0.0)
         coef = self.dt / self.dx**2
@@ -567,52 +576,73 @@ class Bainite(Martensite):
             self._record()
         g, cg = self.grid, self.cgrid
         i0 = g.i0
+        T = self.tiles
+        tiled = pf.active_tiles
 
-        def update(i_lo, i_hi):
-            phi_step(self.phi, self.ids, self.c, self._phi2, self._ids2, self.dforce, self.parent, self.Q, self.P,
-                     self.active, self.hit, self.centre_ids, hit_r2, self.n_grains, self.w, self.a_lap,
-                     self.a_well, self.S, pf.mobility, self.dt, pf.claim_threshold, self.Qa, self.db.bcc, self.Qg,
-                     self.db.fcc, self.vm, self.E, self.xlo, self.xhi, i0, i_lo, i_hi)
-            carbon_update(self.c, self._mu, self._mob, self._c2, coef, i_lo, i_hi)
+        def update(i_lo, i_hi, tiles):
+            args = (self.phi, self.ids, self.c, self._phi2, self._ids2, self.dforce, self.parent, self.Q, self.P,
+                    self.active, self.hit, self.centre_ids, hit_r2, self.n_grains, self.w, self.a_lap,
+                    self.a_well, self.S, pf.mobility, self.dt, pf.claim_threshold, self.Qa, self.db.bcc, self.Qg,
+                    self.db.fcc, self.vm, self.E, self.xlo, self.xhi, i0, i_lo, i_hi)
+            if tiles is None:
+                phi_step(*args)
+                carbon_update(self.c, self._mu, self._mob, self._c2, coef, i_lo, i_hi)
+            else:
+                changed = T.changed.reshape(-1)
+                phi_tiles(tiles, tiles.size, T.size, changed, *args)
+                carbon_update_tiles(tiles, tiles.size, T.size, changed, self.c, self._mu, self._mob, self._c2,
+                                    coef, i_lo, i_hi)
 
+        most = numba.get_num_threads()
         for _ in range(nsteps):
             if self.step > 0:
                 self._nucleate(self.step)
+            if tiled:
+                T.refresh()
+                numba.set_num_threads(T.threads(most))
             reqs = g.exchange_begin(self.phi) + g.exchange_begin(self.ids)
             # carbon with the φ of the start of the step (explicit Euler for both); μ and M
             # are pointwise: computed while the φ/ids halos travel, then their ghosts
             # (boundary condition) and halos
-            carbon_potential(self.phi, self.c, self._mu, self._mob, self.Qa, self.db.bcc, self.Qg, self.db.fcc,
-                             constant, Mc, self.D_a, self.D_g, self.RT, self.xlo, self.xhi,
-                             self.fast_mu)
+            pot = (self.phi, self.c, self._mu, self._mob, self.Qa, self.db.bcc, self.Qg, self.db.fcc, constant, Mc,
+                   self.D_a, self.D_g, self.RT, self.xlo, self.xhi, self.fast_mu)
+            if tiled:
+                carbon_potential_tiles(T.tiles, T.tiles.size, T.size, *pot)
+            else:
+                carbon_potential(*pot)
             reqs += cg.fill_begin(self._mu) + cg.fill_begin(self._mob)
-            self.overlap(reqs, update)
+            self._overlap_tiles(reqs, update, {"phi": self.phi, "ids": self.ids, "mu": self._mu, "mob": self._mob})
             self.phi, self._phi2 = self._phi2, self.phi
             self.ids, self._ids2 = self._ids2, self.ids
             self.c, self._c2 = self._c2, self.c
             self.step += 1
             self.time += self.dt
-            # life cycle
-            n = self.n_plates
-            if n:
-                if g.distributed:  # a sub-unit touched a boundary on some rank
-                    self.hit[first:first + n] = allreduce_array(self.comm, self.hit[first:first + n], "max")
-                act = self.active[first:first + n]
-                age = self.step - self.plate_step[:n]
-                stop = (act == 1) & ((age >= sub.lifetime_steps) |
-                                     ((self.hit[first:first + n] == 1) if sub.stop_at_boundary else False))
-                if self.step % 50 == 0:
-                    # a nucleus that has dissolved (no cell with φ > 0.5 after 50 steps) stops
-                    vol = np.bincount(np.maximum(g.interior(self.ids)[g.interior(self.phi) > 0.5]
-                                                 - first, -1) + 1, minlength=n + 1)[1:n + 1]
-                    vol = allreduce_array(self.comm, vol)
-                    stop |= (act == 1) & (age >= 50) & (vol == 0)
-                if stop.any():
-                    act[stop] = 0
-                    self.plate_stop[:n][stop] = self.step
-                    self._release(first + np.flatnonzero(stop))
+            self._life_cycle()
             if self.step % rec == 0:
                 self._record()
+
+    def _life_cycle(self) -> None:
+        """Stop the sub-units that reached their lifetime or touched a boundary, and (every
+        50 steps) the nuclei that dissolved; release their untransformed cells."""
+        n = self.n_plates
+        if not n:
+            return
+        g, sub = self.grid, self.case.subunits
+        first = self.n_grains + 1
+        if g.distributed:  # a sub-unit touched a boundary on some rank
+            self.hit[first:first + n] = allreduce_array(self.comm, self.hit[first:first + n], "max")
+        act = self.active[first:first + n]
+        age = self.step - self.plate_step[:n]
+        stop = (act == 1) & ((age >= sub.lifetime_steps) |
+                             ((self.hit[first:first + n] == 1) if sub.stop_at_boundary else False))
+        if self.step % 50 == 0:
+            # a nucleus that has dissolved (no cell with φ > 0.5 after 50 steps) stops
+            vol = allreduce_array(self.comm, plate_volumes(self.phi, self.ids, first, n))
+            stop |= (act == 1) & (age >= 50) & (vol == 0)
+        if stop.any():
+            act[stop] = 0
+            self.plate_stop[:n][stop] = self.step
+            self._release(first + np.flatnonzero(stop))
 
     def _release(self, pids) -> None:
         """Return the cells of stopped sub-units ``pids`` that did not transform (φ ≤ 0.5:
@@ -623,6 +653,8 @@ class Bainite(Martensite):
         free = np.isin(ids, pids) & (phi <= 0.5)
         ids[free] = self.base_ids[free]
         phi[free] = 0.0
+        self.tiles.mark_mask(free)
+        self._boundary_list = None  # released cells may return to id 0
 
     # ----------------------------------------------------------------------------------
     # analysis
@@ -757,6 +789,7 @@ class Bainite(Martensite):
         self.G = np.array(arrays["grain_G"])
         self.n_plates, self.n_sheaves, self.n_boundary_nuclei = (int(v) for v in arrays["scalars"])
         self.carbon0 = float(np.asarray(arrays["carbon0"])[0])
+        self._init_tiles(self.tiles.wrap)
         h = np.asarray(arrays["history"])
         ints = {"step", "n_subunits", "n_growing"}
         self.history = {k: [int(v) if k in ints else float(v) for v in h[i]] for i, k in enumerate(self._HIST)}

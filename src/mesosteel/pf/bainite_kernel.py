@@ -36,6 +36,8 @@ import numba as nb
 import numpy as np
 
 from ..thermo import kernels as TK
+from .martensite_kernel import _neighbour_table
+from .tiles import TILE, all_tiles, tile_box
 
 
 @nb.njit(cache=True, inline="always")
@@ -94,9 +96,9 @@ def driving_force_field(c, out, Qa, Pa, Qg, Pg, vm, xlo, xhi):
 
 
 @nb.njit(cache=True, parallel=True)
-def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, centre, hit_r2,
-             n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa, Qg, Pg, vm, e_stored,
-             xlo, xhi, i0=0, i_lo=1, i_hi=-1):
+def phi_tiles(tiles, ntiles, tile, changed, phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit,
+              centre, hit_r2, n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa, Qg, Pg, vm, e_stored,
+              xlo, xhi, i0=0, i_lo=1, i_hi=-1):
     """One explicit Euler step of φ on padded arrays (see the module docstring).
 
     Parameters
@@ -118,6 +120,9 @@ def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, 
     i0 : global x index of the first interior plane (a distributed slab; ``centre`` is global)
     i_lo, i_hi : padded x-planes ``i_lo .. i_hi − 1`` to update (default all, 1 .. nx)
 
+    tiles, ntiles, tile, changed : the tile list (first ``ntiles`` entries, ``tile``³ blocks)
+        and the changed flags, as :func:`mesosteel.pf.martensite_kernel.step_tiles`
+
     Returns
     -------
     number of cells that joined a sub-unit in this step
@@ -133,103 +138,128 @@ def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, 
     phn = phi_new.reshape(-1)
     idn = ids_new.reshape(-1)
     dff = dforce.reshape(-1)
-    offs = np.empty(27, dtype=np.int64)
-    wts = np.empty(27)
-    ex = np.empty(27)
-    ey = np.empty(27)
-    ez = np.empty(27)
-    m = 0
-    for di in range(-1, 2):
-        for dj in range(-1, 2):
-            for dk in range(-1, 2):
-                offs[m] = di * sx + dj * sy + dk
-                wts[m] = w[di + 1, dj + 1, dk + 1]
-                ex[m] = di
-                ey[m] = dj
-                ez[m] = dk
-                m += 1
+    offs, wts, ex, ey, ez = _neighbour_table(w, sx, sy)
     face = np.array([sx, -sx, sy, -sy, 1, -1], dtype=np.int64)
-    nclaim = np.zeros(nx + 2, dtype=np.int64)
+    nty = (ny + tile - 1) // tile
+    ntz = (nz + tile - 1) // tile
     i_end = nx + 1 if i_hi < 0 else i_hi
-    for i in nb.prange(i_lo, i_end):
-        for j in range(1, ny + 1):
-            base = i * sx + j * sy
-            for k in range(1, nz + 1):
-                cc = np.uint64(base + k)
-                a = idf[cc]
-                p0 = ph[cc]
-                if a >= 1 and a <= n_grains:
-                    best = -1
-                    bphi = claim
-                    for m in range(27):
-                        q = np.uint64(base + k + offs[m])
-                        b = idf[q]
-                        if b > n_grains:
-                            if parent[b] == a and active[b] == 1:
-                                pb = ph[q]
-                                if pb > bphi:
-                                    bphi = pb
-                                    best = b
-                    if best >= 0:
-                        # growth rule: ΔG(γ→α) at this cell's carbon below −E (T0′)
-                        x = _clip(cf[cc], xlo, xhi)
-                        if delta_g_atoms(Qa, Pa, Qg, Pg, x) + e_stored >= 0.0:
-                            best = -1
-                    if best < 0:
+    nclaim = np.zeros(ntiles, dtype=np.int64)
+    for tt in nb.prange(ntiles):
+        t = tiles[tt]
+        ia, ib, ja, jb, ka, kb = tile_box(t, tile, nty, ntz, i_lo, i_end, ny, nz)
+        ch = False
+        for i in range(ia, ib):
+            for j in range(ja, jb):
+                base = i * sx + j * sy
+                for k in range(ka, kb):
+                    cc = np.uint64(base + k)
+                    a = idf[cc]
+                    p0 = ph[cc]
+                    if a >= 1 and a <= n_grains:
+                        best = -1
+                        bphi = claim
+                        for m in range(27):
+                            q = np.uint64(base + k + offs[m])
+                            b = idf[q]
+                            if b > n_grains:
+                                if parent[b] == a and active[b] == 1:
+                                    pb = ph[q]
+                                    if pb > bphi:
+                                        bphi = pb
+                                        best = b
+                        if best >= 0:
+                            # growth rule: ΔG(γ→α) at this cell's carbon below −E (T0′)
+                            x = _clip(cf[cc], xlo, xhi)
+                            if delta_g_atoms(Qa, Pa, Qg, Pg, x) + e_stored >= 0.0:
+                                best = -1
+                        if best < 0:
+                            phn[cc] = p0
+                            idn[cc] = a
+                            dff[cc] = 0.0
+                            continue
+                        a = best
+                        nclaim[tt] += 1
+                        ch = True
+                    idn[cc] = a
+                    if a <= n_grains or active[a] == 0:
+                        # grain boundary / face, or a sub-unit that stopped growing
                         phn[cc] = p0
-                        idn[cc] = a
                         dff[cc] = 0.0
                         continue
-                    a = best
-                    nclaim[i] += 1
-                idn[cc] = a
-                if a <= n_grains or active[a] == 0:
-                    # grain boundary / face, or a sub-unit that stopped growing
-                    phn[cc] = p0
-                    dff[cc] = 0.0
-                    continue
-                pc = p0 if idf[cc] == a else 0.0
-                gx = 0.0
-                gy = 0.0
-                gz = 0.0
-                sw = 0.0
-                for m in range(27):
-                    q = np.uint64(base + k + offs[m])
-                    if idf[q] == a:
-                        wv = wts[m] * ph[q]
-                        sw += wv
-                        gx += ex[m] * wv
-                        gy += ey[m] * wv
-                        gz += ez[m] * wv
-                gx *= 3.0
-                gy *= 3.0
-                gz *= 3.0
-                lap = 6.0 * (sw - pc)
-                x = _clip(cf[cc], xlo, xhi)
-                K = TK.driving_force_density_fixed_T(Qa, Pa, Qg, Pg, x, vm)
-                q00 = Q0[a, 0] + K * P[a, 0]
-                q11 = Q0[a, 1] + K * P[a, 1]
-                q22 = Q0[a, 2] + K * P[a, 2]
-                q01 = Q0[a, 3] + K * P[a, 3]
-                q02 = Q0[a, 4] + K * P[a, 4]
-                q12 = Q0[a, 5] + K * P[a, 5]
-                g = scale * (q00 * gx * gx + q11 * gy * gy + q22 * gz * gz
-                             + 2.0 * (q01 * gx * gy + q02 * gx * gz + q12 * gy * gz))
-                hp = 30.0 * pc * pc * (1.0 - pc) * (1.0 - pc)
-                rate = mobility * (a_lap * lap - a_well * pc * (1.0 - pc) * (1.0 - 2.0 * pc) - hp * g)
-                pn = pc + dt * rate
-                phn[cc] = pn
-                dff[cc] = g
-                if pn > 0.5:
-                    for f in range(6):
-                        q = np.uint64(base + k + face[f])
-                        if idf[q] == 0:
-                            d0 = i - 1 + i0 - centre[a, 0]
-                            d1 = j - 1 - centre[a, 1]
-                            d2 = k - 1 - centre[a, 2]
-                            if d0 * d0 + d1 * d1 + d2 * d2 > hit_r2:
-                                hit[a] = 1
+                    pc = p0 if idf[cc] == a else 0.0
+                    gx = 0.0
+                    gy = 0.0
+                    gz = 0.0
+                    sw = 0.0
+                    for m in range(27):
+                        q = np.uint64(base + k + offs[m])
+                        if idf[q] == a:
+                            wv = wts[m] * ph[q]
+                            sw += wv
+                            gx += ex[m] * wv
+                            gy += ey[m] * wv
+                            gz += ez[m] * wv
+                    gx *= 3.0
+                    gy *= 3.0
+                    gz *= 3.0
+                    lap = 6.0 * (sw - pc)
+                    x = _clip(cf[cc], xlo, xhi)
+                    K = TK.driving_force_density_fixed_T(Qa, Pa, Qg, Pg, x, vm)
+                    q00 = Q0[a, 0] + K * P[a, 0]
+                    q11 = Q0[a, 1] + K * P[a, 1]
+                    q22 = Q0[a, 2] + K * P[a, 2]
+                    q01 = Q0[a, 3] + K * P[a, 3]
+                    q02 = Q0[a, 4] + K * P[a, 4]
+                    q12 = Q0[a, 5] + K * P[a, 5]
+                    g = scale * (q00 * gx * gx + q11 * gy * gy + q22 * gz * gz
+                                 + 2.0 * (q01 * gx * gy + q02 * gx * gz + q12 * gy * gz))
+                    hp = 30.0 * pc * pc * (1.0 - pc) * (1.0 - pc)
+                    rate = mobility * (a_lap * lap - a_well * pc * (1.0 - pc) * (1.0 - 2.0 * pc) - hp * g)
+                    pn = pc + dt * rate
+                    phn[cc] = pn
+                    dff[cc] = g
+                    if pn != p0:
+                        ch = True
+                    if pn > 0.5:
+                        for f in range(6):
+                            q = np.uint64(base + k + face[f])
+                            if idf[q] == 0:
+                                d0 = i - 1 + i0 - centre[a, 0]
+                                d1 = j - 1 - centre[a, 1]
+                                d2 = k - 1 - centre[a, 2]
+                                if d0 * d0 + d1 * d1 + d2 * d2 > hit_r2:
+                                    hit[a] = 1
+        if ch:
+            changed[t] = 1
     return nclaim.sum()
+
+
+def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, centre, hit_r2,
+             n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa, Qg, Pg, vm, e_stored,
+             xlo, xhi, i0=0, i_lo=1, i_hi=-1):
+    """The dense φ step: :func:`phi_tiles` on every tile (the same arguments after the
+    tile list); returns the number of cells that joined a sub-unit."""
+    tiles, changed = all_tiles(phi.shape)
+    return phi_tiles(tiles, tiles.size, TILE, changed, phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P,
+                     active, hit, centre, hit_r2, n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa,
+                     Qg, Pg, vm, e_stored, xlo, xhi, i0, i_lo, i_hi)
+
+
+@nb.njit(cache=True, inline="always")
+def _potential_cell(phi, c, mu, mob, i, j, k, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, RT, xlo, xhi, fast):
+    x = _clip(c[i, j, k], xlo, xhi)
+    h = _h(phi[i, j, k])
+    # a phase of weight 0 is not evaluated (most cells are one phase)
+    if h == 0.0:
+        mu[i, j, k] = _mu(Qg, Pg, x, fast)
+    elif h == 1.0:
+        mu[i, j, k] = _mu(Qa, Pa, x, fast)
+    else:
+        mu[i, j, k] = h * _mu(Qa, Pa, x, fast) + (1.0 - h) * _mu(Qg, Pg, x, fast)
+    if constant == 1:
+        mob[i, j, k] = Mc
+    else:
+        mob[i, j, k] = (h * D_a + (1.0 - h) * D_g) * x * (1.0 - x) / RT
 
 
 @nb.njit(cache=True, parallel=True)
@@ -244,19 +274,25 @@ def carbon_potential(phi, c, mu, mob, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, RT
     for i in nb.prange(1, nx + 1):
         for j in range(1, ny + 1):
             for k in range(1, nz + 1):
-                x = _clip(c[i, j, k], xlo, xhi)
-                h = _h(phi[i, j, k])
-                # a phase of weight 0 is not evaluated (most cells are one phase)
-                if h == 0.0:
-                    mu[i, j, k] = _mu(Qg, Pg, x, fast)
-                elif h == 1.0:
-                    mu[i, j, k] = _mu(Qa, Pa, x, fast)
-                else:
-                    mu[i, j, k] = h * _mu(Qa, Pa, x, fast) + (1.0 - h) * _mu(Qg, Pg, x, fast)
-                if constant == 1:
-                    mob[i, j, k] = Mc
-                else:
-                    mob[i, j, k] = (h * D_a + (1.0 - h) * D_g) * x * (1.0 - x) / RT
+                _potential_cell(phi, c, mu, mob, i, j, k, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, RT, xlo, xhi,
+                                fast)
+
+
+@nb.njit(cache=True, parallel=True)
+def carbon_potential_tiles(tiles, ntiles, tile, phi, c, mu, mob, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, RT,
+                           xlo, xhi, fast):
+    """:func:`carbon_potential` on the cells of the listed tiles only (elsewhere μ and M
+    keep the values of the unchanged φ and c they were computed from)."""
+    nx, ny, nz = c.shape[0] - 2, c.shape[1] - 2, c.shape[2] - 2
+    nty = (ny + tile - 1) // tile
+    ntz = (nz + tile - 1) // tile
+    for tt in nb.prange(ntiles):
+        ia, ib, ja, jb, ka, kb = tile_box(tiles[tt], tile, nty, ntz, 1, nx + 1, ny, nz)
+        for i in range(ia, ib):
+            for j in range(ja, jb):
+                for k in range(ka, kb):
+                    _potential_cell(phi, c, mu, mob, i, j, k, Qa, Pa, Qg, Pg, constant, Mc, D_a, D_g, RT, xlo,
+                                    xhi, fast)
 
 
 @nb.njit(cache=True, inline="always")
@@ -264,6 +300,19 @@ def _hm(a, b):
     """Harmonic mean of two mobilities (symmetric in a, b; 0 if either is 0)."""
     s = a + b
     return 2.0 * a * b / s if s > 0.0 else 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _carbon_cell(c, mu, mob, c_new, coef, i, j, k):
+    m0 = mob[i, j, k]
+    u0 = mu[i, j, k]
+    s = (_hm(m0, mob[i + 1, j, k]) * (mu[i + 1, j, k] - u0)
+         + _hm(m0, mob[i - 1, j, k]) * (mu[i - 1, j, k] - u0)
+         + _hm(m0, mob[i, j + 1, k]) * (mu[i, j + 1, k] - u0)
+         + _hm(m0, mob[i, j - 1, k]) * (mu[i, j - 1, k] - u0)
+         + _hm(m0, mob[i, j, k + 1]) * (mu[i, j, k + 1] - u0)
+         + _hm(m0, mob[i, j, k - 1]) * (mu[i, j, k - 1] - u0))
+    c_new[i, j, k] = c[i, j, k] + coef * s
 
 
 @nb.njit(cache=True, parallel=True)
@@ -281,15 +330,29 @@ def carbon_update(c, mu, mob, c_new, coef, i_lo=1, i_hi=-1):
     for i in nb.prange(i_lo, i_end):
         for j in range(1, ny + 1):
             for k in range(1, nz + 1):
-                m0 = mob[i, j, k]
-                u0 = mu[i, j, k]
-                s = (_hm(m0, mob[i + 1, j, k]) * (mu[i + 1, j, k] - u0)
-                     + _hm(m0, mob[i - 1, j, k]) * (mu[i - 1, j, k] - u0)
-                     + _hm(m0, mob[i, j + 1, k]) * (mu[i, j + 1, k] - u0)
-                     + _hm(m0, mob[i, j - 1, k]) * (mu[i, j - 1, k] - u0)
-                     + _hm(m0, mob[i, j, k + 1]) * (mu[i, j, k + 1] - u0)
-                     + _hm(m0, mob[i, j, k - 1]) * (mu[i, j, k - 1] - u0))
-                c_new[i, j, k] = c[i, j, k] + coef * s
+                _carbon_cell(c, mu, mob, c_new, coef, i, j, k)
+
+
+@nb.njit(cache=True, parallel=True)
+def carbon_update_tiles(tiles, ntiles, tile, changed, c, mu, mob, c_new, coef, i_lo=1, i_hi=-1):
+    """:func:`carbon_update` on the cells of the listed tiles only; ``changed[t] = 1``
+    where c changed."""
+    nx, ny, nz = c.shape[0] - 2, c.shape[1] - 2, c.shape[2] - 2
+    nty = (ny + tile - 1) // tile
+    ntz = (nz + tile - 1) // tile
+    i_end = nx + 1 if i_hi < 0 else i_hi
+    for tt in nb.prange(ntiles):
+        t = tiles[tt]
+        ia, ib, ja, jb, ka, kb = tile_box(t, tile, nty, ntz, i_lo, i_end, ny, nz)
+        ch = False
+        for i in range(ia, ib):
+            for j in range(ja, jb):
+                for k in range(ka, kb):
+                    _carbon_cell(c, mu, mob, c_new, coef, i, j, k)
+                    if c_new[i, j, k] != c[i, j, k]:
+                        ch = True
+        if ch:
+            changed[t] = 1
 
 
 def fast_potential_ok(Qa, Qg) -> bool:
@@ -323,3 +386,42 @@ def phase_planes(phi, c):
         out[i - 1, 2] = sa
         out[i - 1, 3] = sf + sa
     return out
+
+
+@nb.njit(cache=True)
+def ferrite_cells(phi, ids, first):
+    """(flat interior indices in C order, ids) of the interior cells of padded ``phi``,
+    ``ids`` with φ > 0.5 and id >= ``first`` (the ferrite of the sub-units)."""
+    nx, ny, nz = phi.shape[0] - 2, phi.shape[1] - 2, phi.shape[2] - 2
+    n = 0
+    for i in range(1, nx + 1):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                if phi[i, j, k] > 0.5 and ids[i, j, k] >= first:
+                    n += 1
+    flat = np.empty(n, dtype=np.int64)
+    who = np.empty(n, dtype=np.int64)
+    n = 0
+    for i in range(1, nx + 1):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                if phi[i, j, k] > 0.5 and ids[i, j, k] >= first:
+                    flat[n] = ((i - 1) * ny + (j - 1)) * nz + (k - 1)
+                    who[n] = ids[i, j, k]
+                    n += 1
+    return flat, who
+
+
+@nb.njit(cache=True, parallel=True)
+def plate_volumes(phi, ids, first, n):
+    """Cells with φ > 0.5 of each of the ids ``first .. first + n − 1`` (interior of padded
+    arrays); integer counts, exact in any order."""
+    nx, ny, nz = phi.shape[0] - 2, phi.shape[1] - 2, phi.shape[2] - 2
+    per = np.zeros((nx, n), dtype=np.int64)
+    for i in nb.prange(1, nx + 1):
+        for j in range(1, ny + 1):
+            for k in range(1, nz + 1):
+                p = ids[i, j, k] - first
+                if p >= 0 and p < n and phi[i, j, k] > 0.5:
+                    per[i - 1, p] += 1
+    return per.sum(axis=0)

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+import numba
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
@@ -56,9 +57,10 @@ from ..parallel.comm import allreduce_array, get_comm
 from . import martensite_theory as th
 from .base import GridModel, kernel_threads
 from .grid import Grid
-from .martensite_kernel import isotropic_weights, step_kernel
+from .martensite_kernel import boundary_cells, isotropic_weights, step_kernel, step_tiles, surviving
 from .microstructure import slab_labels_and_ids
 from .nucleation import seed_box, seed_profile
+from .tiles import ActiveTiles
 
 Matrix3 = list[list[float]]
 
@@ -118,6 +120,9 @@ class PhaseFieldConfig(StrictModel):
     claim_threshold: float = Field(1e-3, ge=0, lt=1, description="φ of a plate cell above which its austenite "
                                    "neighbours join the plate [-]")
     gradient_bound: float = Field(0.5, gt=0, le=2, description="largest |∇φ| per cell assumed by the stability limit [-]")
+    active_tiles: bool = Field(True, description="update only the tiles that can change (the same bits as the dense "
+                               "update, mesosteel.pf.tiles); false: every cell every step")
+    tile_cells: int = Field(8, ge=2, le=64, description="edge of a tile [cells] when active_tiles is on")
 
 
 class GrainsConfig(StrictModel):
@@ -283,6 +288,7 @@ class Martensite(GridModel):
         # --- time step -------------------------------------------------------------------
         self.dt_limit = self.stability_limit()
         self.dt = choose_dt(case.run.dt, self.dt_limit, case.run.dt_safety, what="the martensite phase-field equation")
+        self._init_tiles()
         self._nucleate(0)
 
     # ----------------------------------------------------------------------------------
@@ -474,6 +480,7 @@ class Martensite(GridModel):
         take = (prof > 0) & ((ids == grain) | ((ids == 0) & (rr <= 1.0) & (self.labels[loc] == grain)))
         ids[take] = pid
         phi[take] = np.maximum(phi[take], prof[take])
+        self.tiles.mark_box([t.start for t in loc], [t.stop for t in loc])
 
     def _coefficients_unstressed(self):
         mat = self.case.material
@@ -508,7 +515,14 @@ class Martensite(GridModel):
         g = self.grid
         g.exchange(self.ids)  # the neighbour test reads the halo planes
         ids = g.interior(self.ids)
-        cand = np.flatnonzero(ids == 0)
+        # the boundary cells (id 0) in C order: cells leave id 0 only where a seed covers
+        # them, so the list of the last call, filtered, is the list of a fresh scan (a
+        # release or an outside write drops it: ``_boundary_list = None``)
+        if self._boundary_list is None:
+            self._boundary_list = boundary_cells(self.ids)
+        else:
+            self._boundary_list = surviving(self.ids, self._boundary_list)
+        cand = self._boundary_list
         total, off = self._list_offset(cand)
         if total == 0:
             return None
@@ -536,29 +550,72 @@ class Martensite(GridModel):
         rec = self.case.analysis.record_every
         if self.step == 0 and not self.history["step"]:
             self._record()
+        self._resume_tiles()
         with kernel_threads(self.grid.n_cells):  # one thread for small grids (pf.base)
             self._advance(nsteps, rec)
 
     def _advance(self, nsteps: int, rec: int) -> None:
         g = self.grid
         pf = self.case.phase_field
+        T = self.tiles
 
-        def update(i_lo, i_hi):
-            step_kernel(self.phi, self.ids, self._phi2, self._ids2, self.dforce, self.parent, self.Q,
-                        self.n_grains, self.w, self.stencil, self.a_lap, self.a_well, self.S,
-                        pf.mobility, self.dt, pf.claim_threshold, i_lo, i_hi)
+        def update(i_lo, i_hi, tiles):
+            args = (self.phi, self.ids, self._phi2, self._ids2, self.dforce, self.parent, self.Q, self.n_grains,
+                    self.w, self.stencil, self.a_lap, self.a_well, self.S, pf.mobility, self.dt,
+                    pf.claim_threshold, i_lo, i_hi)
+            if tiles is None:
+                step_kernel(*args)
+            else:
+                step_tiles(tiles, tiles.size, T.size, T.changed.reshape(-1), *args)
 
+        most = numba.get_num_threads()
         for _ in range(nsteps):
             if self.step > 0:
                 self._nucleate(self.step)
             # halos of φ and ids in flight while the planes that need none are updated
-            self.overlap(g.exchange_begin(self.phi) + g.exchange_begin(self.ids), update)
+            if pf.active_tiles:
+                T.refresh()
+                numba.set_num_threads(T.threads(most))
+            self._overlap_tiles(g.exchange_begin(self.phi) + g.exchange_begin(self.ids), update,
+                                {"phi": self.phi, "ids": self.ids})
             self.phi, self._phi2 = self._phi2, self.phi
             self.ids, self._ids2 = self._ids2, self.ids
             self.step += 1
             self.time += self.dt
             if self.step % rec == 0:
                 self._record()
+
+    # --- active tiles (mesosteel.pf.tiles) ---------------------------------------------
+    #: (current, other) buffer pairs of the stepped fields, by attribute name
+    _BUFFERS = (("phi", "_phi2"), ("ids", "_ids2"))
+
+    def _init_tiles(self, wrap=(False, False, False)) -> None:
+        """Tile flags of this slab (all changed: the first step is dense)."""
+        self.tiles = ActiveTiles(self.grid.shape, self.case.phase_field.tile_cells, wrap)
+        self._boundary_list = None
+
+    def _resume_tiles(self) -> None:
+        """Before a stretch of steps: flag the tiles where a write from outside the step
+        (a test, an analysis tool) left the two buffers different, and rescan the boundary
+        cells; O(cells) once per :meth:`advance` call."""
+        self._boundary_list = None
+        if self.case.phase_field.active_tiles:
+            self.tiles.mark_differences([(getattr(self, a), getattr(self, b)) for a, b in self._BUFFERS])
+
+    def _overlap_tiles(self, reqs: list, update, halos: dict[str, np.ndarray]) -> None:
+        """:meth:`GridModel.overlap` with the tile list: ``update(i_lo, i_hi, tiles)``
+        (``tiles`` None: dense). The planes next to a halo are updated on the active tiles
+        and on those whose halo changed since the last step."""
+        g = self.grid
+        nx = g.shape[0]
+        T = self.tiles if self.case.phase_field.active_tiles else None
+        if not g.distributed:
+            update(1, nx + 1, None if T is None else T.tiles)
+            return
+        update(2, nx, None if T is None else T.tiles)
+        g.fill_end(reqs)
+        update(1, 2, None if T is None else T.halo_tiles(halos, 0))
+        update(nx, nx + 1, None if T is None else T.halo_tiles(halos, 1))
 
     def _record(self) -> None:
         self.history["step"].append(self.step)
@@ -625,6 +682,7 @@ class Martensite(GridModel):
             getattr(self, name)[...] = arrays[name]
         self.G = np.array(arrays["grain_G"])
         self.n_plates, self.n_boundary_nuclei = (int(v) for v in arrays["counters"])
+        self._init_tiles(self.tiles.wrap)
         h = np.asarray(arrays["history"])
         self.history = {"step": [int(v) for v in h[0]], "time_s": list(h[1]),
                         "martensite_fraction": list(h[2]), "n_plates": [int(v) for v in h[3]]}
