@@ -82,3 +82,31 @@ def test_the_checker_finds_a_cycle():
 def test_every_area_says_what_it_owns(area):
     doc = ast.get_docstring(ast.parse((SRC / area / "__init__.py").read_text()))
     assert doc and len(doc) > 40
+
+
+ROOT = SRC.parents[1]
+_CITING = [p for d in ("src", "tests", "cases", "benchmarks") for p in (ROOT / d).rglob("*")
+           if p.suffix in (".py", ".toml") and "__pycache__" not in p.parts]
+
+
+def test_no_source_cites_a_file_outside_the_repository():
+    """What the code cites must be in the repository: docs/*.md that exist, and the
+    sections of docs/thesis-notes.md that it has."""
+    import re
+
+    notes = (ROOT / "docs" / "thesis-notes.md").read_text()
+    sections = set(re.findall(r"\*\*(\d+\.\d+) ", notes)) | set(re.findall(r"^## §(\d+) ", notes, re.M))
+    bad = []
+    for p in _CITING:
+        if p.name == "test_architecture.py":
+            continue
+        text = p.read_text(errors="replace")
+        if re.search(r"\bNOTES\b", text) or "docs/parts" in text:
+            bad.append(f"{p.relative_to(ROOT)}: cites NOTES or docs/parts")
+        for doc in set(re.findall(r"docs/([\w.-]+\.md)", text)):
+            if not (ROOT / "docs" / doc).is_file():
+                bad.append(f"{p.relative_to(ROOT)}: docs/{doc} does not exist")
+        for sec in re.findall(r"thesis-notes\.md §(\d+(?:\.\d+)?)", text):
+            if sec not in sections:
+                bad.append(f"{p.relative_to(ROOT)}: docs/thesis-notes.md has no §{sec}")
+    assert bad == []

@@ -1,11 +1,11 @@
 """Phase-field model of bainite: martensitic sub-units with carbon partitioning,
 autocatalytic nucleation and sheaves (thesis §3.4, App. E, F).
 
-The model is the martensite model (:mod:`mesosteel.pf.martensite`, Eq. 3.19 with the NOTES
+The model is the martensite model (:mod:`mesosteel.pf.martensite`, Eq. 3.19 with the docs/thesis-notes.md §2.2
 sign, driving force Eq. 3.31, ids and masking) with
 
 * a **carbon field** c (mole fraction) obeying ∂c/∂t = ∇·(M_c ∇μ), μ = h(φ)μ_C^α(c, T) +
-  (1 − h(φ))μ_C^γ(c, T) (NOTES; Eq. 3.38 without the printed simplification 3.41), the
+  (1 − h(φ))μ_C^γ(c, T) (docs/thesis-notes.md §3.2; Eq. 3.38 without the printed simplification 3.41), the
   potentials from the CALPHAD model (:mod:`mesosteel.thermo`), in flux form so that total
   carbon is conserved to round-off (:mod:`mesosteel.pf.bainite_kernel`);
 * a **local driving force** K(c, T) = ΔG_{α−γ}/V_m [J/m³] of each cell entering Eq. 3.31
@@ -28,7 +28,7 @@ every rank; fractions and compositions summed per x-plane in global order), so t
 and diagnostics are those of a serial run bit for bit.
 
 Units: SI (s, m, J/m³ for the φ equation, J/mol for potentials, mole fractions for carbon).
-∇φ in the driving force is per grid spacing (NOTES). Composition may be given in wt% or as
+∇φ in the driving force is per grid spacing (docs/thesis-notes.md §2.4). Composition may be given in wt% or as
 a mole fraction (:func:`wt_percent_to_mole_fraction`). The time step is ``run.dt_safety`` ×
 the smaller of the explicit limits of the φ and the carbon equations
 (:meth:`Bainite.stability_limits`).
@@ -103,7 +103,7 @@ class BainiteMaterialConfig(StrictModel):
     carbon_mole_fraction: float | None = Field(None, gt=0, lt=0.2, description="mean carbon x̄ [mole fraction]")
     carbon_wt_percent: float | None = Field(None, gt=0, lt=4, description="mean carbon [wt%] (instead of the mole fraction)")
     molar_volume_m3: float = Field(7.1e-6, gt=0, description="molar volume per mole of Fe converting J/mol to J/m³ "
-                                   "[m³/mol]; 1.0e-6 reproduces the thesis' numbers (NOTES)")
+                                   "[m³/mol]; 1.0e-6 reproduces the thesis' numbers (docs/thesis-notes.md §1.4)")
     stored_energy_J_mol: float = Field(400.0, ge=0, description="stored energy E of bainitic ferrite: growth needs "
                                        "ΔG(γ→α) < −E (T0′) [J/mol of atoms]")
 
@@ -128,7 +128,7 @@ class BainitePhaseFieldConfig(PhaseFieldConfig):
                                        "capillarity [-]; 96 grows a sub-unit at 400 °C, x = 0.0111 (48 does not)")
     gradient_bound: float = Field(0.5, gt=0, le=2, description="largest |∇φ| per cell assumed by the stability "
                                   "limit [-] (0.5 as martensite: a sub-unit against a boundary wall has ~0.5; "
-                                  "docs/parts/bainite-decisions.md)")
+                                  "docs/decisions.md)")
     stencil: Literal["isotropic"] = Field("isotropic", description="27-point isotropic stencils (only choice)")
 
 
@@ -136,7 +136,7 @@ class CarbonConfig(StrictModel):
     """The ``[carbon]`` section: the carbon equation ∂c/∂t = ∇·(M_c ∇μ)."""
 
     mobility: Literal["atomic", "constant"] = Field(
-        "atomic", description="'atomic': M_c = D(φ) x(1−x)/(RT) from the per-phase diffusivities (default, NOTES); "
+        "atomic", description="'atomic': M_c = D(φ) x(1−x)/(RT) from the per-phase diffusivities (default, docs/thesis-notes.md §3.3); "
         "'constant': M_c = constant_mobility (the thesis' choice)")
     diffusivity_ferrite_m2_s: float | None = Field(None, gt=0, description="D_α [m²/s]; default Arrhenius "
                                                    "6.2e-7 exp(−80 kJ/mol/RT)")
@@ -357,7 +357,7 @@ class Bainite(Martensite):
         carbon: Δx²/(2·3·D_eff,max), D_eff = M_c ∂μ/∂x, the largest over both phases and
         x in [x_floor, x_ceiling] (∂μ_C/∂x = (1 − x) G_m″); with the atomic mobility
         D_eff = D x(1 − x)(1 − x)G_m″/(RT) stays close to D, with a constant M_c it grows
-        like RT/x as ferrite empties of carbon (NOTES, stiffness). With the atomic
+        like RT/x as ferrite empties of carbon (docs/thesis-notes.md §3.3). With the atomic
         mobility a second bound keeps c positive where a cell turns to ferrite: the
         potential then jumps by up to Δμ = max|μ_C^α − μ_C^γ| (≈ RT ln of the partition
         ratio, ~7 RT at 400 °C), and the outflow over 6 faces, 12 D dt Δμ/(RT Δx²) of the

@@ -1,7 +1,7 @@
 """Numba kernels of the bainite model (thesis §3.4, App. E, F): the martensite φ update with
 a local, carbon-dependent driving force, and the carbon equation in flux form.
 
-φ update (Eq. 3.19 with the NOTES sign, driving force Eq. 3.31)
+φ update (Eq. 3.19 with the sign of docs/thesis-notes.md §2.2, driving force Eq. 3.31)
 -----------------------------------------------------------------
 As :func:`mesosteel.pf.martensite_kernel.step_kernel` (isotropic 27-point stencils, ∇φ per
 grid spacing, the same masking by ids), except that the chemical free-energy change K is
@@ -19,7 +19,7 @@ Two further rules (thesis §3.4, App. E):
 * an austenite cell joins a growing sub-unit only if ΔG(γ→α) at its carbon content is
   below −E (E = 400 J/mol: T0′, the stored energy of bainitic ferrite).
 
-Carbon (∂c/∂t = ∇·(M_c ∇μ), NOTES)
+Carbon (∂c/∂t = ∇·(M_c ∇μ), docs/thesis-notes.md §3.2)
 -----------------------------------
 μ = h(φ) μ_C^α(c, T) + (1 − h(φ)) μ_C^γ(c, T) [J/mol], the carbon potential of each phase
 from the CALPHAD model; M_c either the atomic mobility D(φ)·c(1 − c)/(RT), D = h D_α +

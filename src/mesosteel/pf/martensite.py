@@ -1,6 +1,6 @@
 """Single-order-parameter martensite phase-field model (thesis §3.3, App. D).
 
-Evolution (Eq. 3.19 with the sign of the double-well term corrected, NOTES)::
+Evolution (Eq. 3.19 with the sign of the double-well term corrected, docs/thesis-notes.md §2.2)::
 
     φ_t = M_φ [ ε²∇²φ − (1/2ω) φ(1−φ)(1−2φ) − h′(φ) S g(∇φ) ],   h′ = 30φ²(1−φ)²
 
@@ -15,11 +15,11 @@ variant k, G = (SJγ) the orientation of its parent austenite grain (Euler angle
 1/d = (c/a)μπ/(4(1−σ_p)) with c/a from Eq. 3.33 (Eq. D-28 under stress).
 
 **∇φ in g is the difference of φ per grid spacing** (dimensionless), the thesis'
-phenomenological reading that makes the units of g J/m³ (NOTES). ``S`` (case key
+phenomenological reading that makes the units of g J/m³ (docs/thesis-notes.md §2.4). ``S`` (case key
 ``phase_field.driving_force_scale``) is the documented scale of the driving force relative
 to capillarity that the thesis does not print; S = (ℓ_g/Δx)² if ∇φ is made dimensionless
 with a length ℓ_g instead of Δx. Without it (S = 1) no plate grows from the App. D seed
-(NOTES); the default S = 48 grows one across a 64³ grid in ~300 steps.
+(docs/thesis-notes.md §2.9); the default S = 48 grows one across a 64³ grid in ~300 steps.
 
 Ids (field ``grain_id``): 0 grain boundaries and domain faces, 1..n austenite grains,
 n+1.. one id per plate. A plate grows only into its parent grain and only next to a cell
@@ -97,7 +97,7 @@ class MaterialConfig(StrictModel):
     carbon_mole_fraction: float | None = Field(None, gt=0, lt=0.2, description="carbon x: K from mesosteel.thermo "
                                                "(FeC().driving_force) at temperature_K [-]")
     molar_volume_m3: float = Field(7.1e-6, gt=0, description="molar volume converting J/mol to J/m³ [m³/mol]; "
-                                   "1.0e-6 reproduces the thesis' numbers (NOTES)")
+                                   "1.0e-6 reproduces the thesis' numbers (docs/thesis-notes.md §1.4)")
     aspect_ratio: float | None = Field(None, gt=0, lt=1, description="c/a; default from Eq. 3.33 / D-28")
 
     @model_validator(mode="after")
@@ -114,7 +114,7 @@ class PhaseFieldConfig(StrictModel):
     interface_energy_J_m2: float = Field(0.6, gt=0, description="interface energy σ [J/m²]")
     half_thickness_m: float = Field(14.3e-9, gt=0, description="interface half-thickness λ [m]")
     driving_force_scale: float = Field(48.0, gt=0, description="S: scale of the driving force g relative to "
-                                       "capillarity [-] (NOTES; S = (ℓ_g/Δx)²)")
+                                       "capillarity [-] (docs/thesis-notes.md §2.9; S = (ℓ_g/Δx)²)")
     stencil: Literal["isotropic", "central"] = Field("isotropic", description="27-point isotropic stencils, or "
                                                      "2-point gradient / 7-point Laplacian")
     claim_threshold: float = Field(1e-3, ge=0, lt=1, description="φ of a plate cell above which its austenite "
@@ -455,7 +455,7 @@ class Martensite(GridModel):
         self.plate_sigma_N[p] = sN
         self.plate_tau[p] = t
         self.plate_centre[p] = centre
-        # the predicted normal of the unstressed plate (NOTES): eigenvector of Q with the
+        # the predicted normal of the unstressed plate (docs/thesis-notes.md §2.7): eigenvector of Q with the
         # eigenvalue of smallest magnitude
         self.plate_normal_pred[p] = th.predicted_normal(th.quadratic_form(A, self._coefficients_unstressed()))
         self._place_seed(centre, grain, pid)

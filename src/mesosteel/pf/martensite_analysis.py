@@ -5,7 +5,7 @@ Each plate is the set of its cells with φ > 0.5. Its second-moment tensor
 M = ⟨(x − x̄)(x − x̄)ᵀ⟩ (cell coordinates) has eigenvalues m₁ ≤ m₂ ≤ m₃; for a uniform
 ellipsoid the semi-axes are √(5 mᵢ). The measured normal is the eigenvector of m₁ (the
 thinnest axis), the measured aspect ratio √(m₁/m₃). The predicted normal is the
-eigenvector of Q_k = A_kᵀ C A_k with the eigenvalue of smallest magnitude (NOTES).
+eigenvector of Q_k = A_kᵀ C A_k with the eigenvalue of smallest magnitude (docs/thesis-notes.md §2.7).
 
 The moments are accumulated as exact integer sums (count, Σx, Σxxᵀ over integer cell
 coordinates), added over the ranks of a distributed run, and turned into centroids and

@@ -1,8 +1,8 @@
-"""Numba kernel of the martensite phase-field update (thesis Eq. 3.19 with the NOTES sign,
+"""Numba kernel of the martensite phase-field update (thesis Eq. 3.19 with the sign of docs/thesis-notes.md §2.2,
 driving force Eq. 3.31 per cell, the cell's id selecting its plate).
 
 Everything here works in *grid units for the gradients*: ∇φ is the difference of φ per grid
-spacing (dimensionless), as the thesis' driving force needs (NOTES); the Laplacian is
+spacing (dimensionless), as the thesis' driving force needs (docs/thesis-notes.md §2.4); the Laplacian is
 ∇²φ·Δx² and is multiplied by ε²/Δx² [J/m³] by the caller's coefficient. All energy
 coefficients are J/m³, so ``rate`` is in 1/s with the mobility in m³/(J s).
 

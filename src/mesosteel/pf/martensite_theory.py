@@ -3,7 +3,7 @@ plate aspect ratio, driving-force coefficients, predicted habit-plane normals an
 applied-stress terms. No grid here; :mod:`mesosteel.pf.martensite` uses these.
 
 Notation (SI): K chemical free-energy change [J/m³] (negative where martensite forms,
-NOTES), μ shear modulus [Pa], σ_p Poisson's ratio, f₁ = f₂ = (2 − σ_p)/2 (the thesis rounds
+docs/thesis-notes.md §2.3), μ shear modulus [Pa], σ_p Poisson's ratio, f₁ = f₂ = (2 − σ_p)/2 (the thesis rounds
 to 0.85), f₃ = 1, 1/d = (c/a)·μπ/(4(1 − σ_p)) [Pa].
 """
 from __future__ import annotations
@@ -114,9 +114,9 @@ def resolved_stress(A, sigma_Pa, tau: str = "resolved_shear") -> tuple[np.ndarra
     """σ_N and τ [Pa] of stress tensor ``sigma_Pa`` (same frame as ``A``) on the habit
     plane of operator(s) ``A`` (Eq. 3.34/D-26).
 
-    σ_N = n·σ·n. τ (the thesis does not define it; see docs/parts/martensite-decisions.md):
+    σ_N = n·σ·n. τ (the thesis does not define it; docs/thesis-notes.md §2.8 and docs/martensite.md):
 
-    - ``"resolved_shear"`` (default, NOTES): τ = s·σ·n, the shear stress resolved on the
+    - ``"resolved_shear"`` (default): τ = s·σ·n, the shear stress resolved on the
       habit plane along the plate's shear direction s (plate x axis); signed, so half of
       the variants interact favourably with a uniaxial stress.
     - ``"in_plane_normal"``: τ = s·σ·s, the normal stress along s. This is the reading that
