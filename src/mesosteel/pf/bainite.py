@@ -53,6 +53,7 @@ from .bainite_kernel import (carbon_potential, carbon_update, driving_force_fiel
 from .martensite import (AnalysisConfig, GrainsConfig, Martensite, MartensiteGridConfig,
                          PhaseFieldConfig, _sym6)
 from .martensite_kernel import isotropic_weights
+from .steel_input import SteelInput, steel_of
 
 #: atomic masses [g/mol] used for wt% ↔ mole fraction (IUPAC standard values)
 M_FE = 55.845
@@ -89,8 +90,9 @@ def arrhenius_austenite(T_K: float) -> float:
 # configuration
 
 
-class BainiteMaterialConfig(StrictModel):
-    """The ``[material]`` section: crystallography, elasticity, composition, thermodynamics."""
+class BainiteMaterialConfig(SteelInput):
+    """The ``[material]`` section: crystallography, elasticity, composition, thermodynamics
+    (binary Fe–C of the given carbon, or a steel ``composition`` from a TDB)."""
 
     alloy: Literal[tuple(ALLOYS)] = Field("Fe-30Ni-0.3C", description="lattice-correspondence matrix of App. D Table 1")
     correspondence: list[list[float]] | None = Field(None, description="3x3 matrix H overriding `alloy`")
@@ -107,12 +109,16 @@ class BainiteMaterialConfig(StrictModel):
 
     @model_validator(mode="after")
     def _carbon(self):
-        if (self.carbon_mole_fraction is None) == (self.carbon_wt_percent is None):
-            raise ValueError("give exactly one of material.carbon_mole_fraction and material.carbon_wt_percent")
+        given = [self.carbon_mole_fraction, self.carbon_wt_percent, self.composition]
+        if sum(v is not None for v in given) != 1:
+            raise ValueError("give exactly one of material.carbon_mole_fraction, material.carbon_wt_percent "
+                             "(binary Fe-C) and material.composition (a steel from the TDB)")
         return self
 
     @property
     def x_mean(self) -> float:
+        if self.composition is not None:
+            return steel_of(self).x_c
         if self.carbon_mole_fraction is not None:
             return float(self.carbon_mole_fraction)
         return wt_percent_to_mole_fraction(self.carbon_wt_percent)
@@ -235,7 +241,8 @@ class Bainite(Martensite):
         from ..thermo import kernels as TK
 
         mat, pf, ms = case.material, case.phase_field, case.microstructure
-        self.db = FeC()
+        self.steel = steel_of(mat)
+        self.db = FeC() if self.steel is None else self._steel_thermo(self.steel, mat.temperature_K)
         self.T = float(mat.temperature_K)
         self.RT = self.db.R * self.T if hasattr(self.db, "R") else 8.3145 * self.T
         self.Qa = TK.fixed_T_coeffs(self.db.bcc, self.T)
@@ -330,6 +337,17 @@ class Bainite(Martensite):
 
     # ----------------------------------------------------------------------------------
     # thermodynamics
+    @staticmethod
+    def _steel_thermo(steel, T):
+        """The steel in the FeC interface at T (its phases in the Fe–C kernels' layout)."""
+        from ..thermo.steel import SteelAtTemperature
+        from ..thermo.tdb import TDBError
+
+        try:
+            return SteelAtTemperature(steel, T)
+        except TDBError as err:
+            raise CaseError(f"material.composition: {err}") from None
+
     def driving_force(self, x) -> float:
         """K(x, T) = ΔG_{α−γ}/V_m [J/m³] (ΔG per mole of Fe)."""
         return float(self.db.driving_force(x, self.T, molar_volume=self.vm))

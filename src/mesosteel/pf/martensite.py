@@ -37,7 +37,7 @@ those of a serial run bit for bit (``docs/parallel.md``).
 """
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
@@ -59,6 +59,7 @@ from .grid import Grid
 from .martensite_kernel import isotropic_weights, step_kernel
 from .microstructure import slab_labels_and_ids
 from .nucleation import seed_box, seed_profile
+from .steel_input import SteelInput, martensite_start, steel_of
 
 Matrix3 = list[list[float]]
 
@@ -81,14 +82,17 @@ class MartensiteGridConfig(StrictModel):
         return v
 
 
-class MaterialConfig(StrictModel):
-    """The ``[material]`` section: crystallography, elasticity and chemical driving force."""
+class MaterialConfig(SteelInput):
+    """The ``[material]`` section: crystallography, elasticity and chemical driving force
+    (K_J_m3, or K from binary Fe–C carbon_mole_fraction, or from a steel ``composition``)."""
 
     alloy: Literal[tuple(ALLOYS)] = Field("Fe-30Ni-0.3C", description="lattice-correspondence matrix of App. D Table 1")
     correspondence: Matrix3 | None = Field(None, description="3x3 matrix H overriding `alloy` (rows: plate axes)")
     poisson_ratio: float = Field(0.285, gt=0, lt=0.5, description="Poisson's ratio σ_p [-]")
     f1: float = Field(0.85, gt=0, lt=1, description="in-plane strain coefficient f₁ = f₂ [-]; thesis rounds (2−σ_p)/2 to 0.85")
-    temperature_K: float = Field(523.15, gt=0, description="temperature [K] (shear modulus Eq. 3.32, thermodynamic K)")
+    temperature_K: Annotated[float, Field(gt=0)] | Literal["Ms"] = Field(
+        523.15, description="temperature [K] (shear modulus Eq. 3.32, thermodynamic K); 'Ms': the Ms of "
+        "`composition` (mesosteel.thermo.Steel.martensite_start)")
     shear_modulus_Pa: float | None = Field(None, gt=0, description="shear modulus μ [Pa]; default Eq. 3.32 at temperature_K")
     K_J_m3: float | None = Field(-3.6e9, lt=0, description="chemical free-energy change K [J/m³], negative; "
                                  "set to none (omit, with carbon_mole_fraction) to compute it")
@@ -98,10 +102,26 @@ class MaterialConfig(StrictModel):
                                    "1.0e-6 reproduces the thesis' numbers (NOTES)")
     aspect_ratio: float | None = Field(None, gt=0, lt=1, description="c/a; default from Eq. 3.33 / D-28")
 
+    @model_validator(mode="before")
+    @classmethod
+    def _k_computed(cls, data):
+        # K comes from the thermodynamics: no default K (a resolved case then reloads)
+        if isinstance(data, dict) and "K_J_m3" not in data and (
+                data.get("composition") is not None or data.get("carbon_mole_fraction") is not None):
+            data = {**data, "K_J_m3": None}
+        return data
+
     @model_validator(mode="after")
     def _k(self):
         if self.carbon_mole_fraction is not None and "K_J_m3" in self.model_fields_set and self.K_J_m3 is not None:
             raise ValueError("give either material.K_J_m3 or material.carbon_mole_fraction, not both")
+        if self.composition is not None and self.K_J_m3 is not None:
+            raise ValueError("give either material.K_J_m3 or material.composition (K from the TDB), not both")
+        if self.composition is not None and self.carbon_mole_fraction is not None:
+            raise ValueError("give either material.carbon_mole_fraction (binary Fe-C) or material.composition, "
+                             "not both")
+        if self.temperature_K == "Ms" and self.composition is None:
+            raise ValueError("material.temperature_K = 'Ms' needs material.composition (the steel whose Ms it is)")
         return self
 
 
@@ -238,7 +258,9 @@ class Martensite(GridModel):
         self.H = np.array(mat.correspondence if mat.correspondence is not None else ALLOYS[mat.alloy], dtype=float)
         if self.H.shape != (3, 3) or abs(np.linalg.det(self.H)) < 1e-6:
             raise CaseError("material.correspondence: expected an invertible 3x3 matrix")
-        self.mu = mat.shear_modulus_Pa if mat.shear_modulus_Pa is not None else th.shear_modulus(mat.temperature_K)
+        self.steel = steel_of(mat)
+        self.T = martensite_start(self.steel) if mat.temperature_K == "Ms" else float(mat.temperature_K)
+        self.mu = mat.shear_modulus_Pa if mat.shear_modulus_Pa is not None else th.shear_modulus(self.T)
         self.K = self._chemical_K(mat)
         try:
             self.aspect0 = mat.aspect_ratio if mat.aspect_ratio is not None else th.aspect_ratio(
@@ -368,6 +390,12 @@ class Martensite(GridModel):
         return min(got) if got else None
 
     def _chemical_K(self, mat) -> float:
+        if self.steel is not None:
+            K = float(self.steel.driving_force(self.steel.x_c, self.T, molar_volume=mat.molar_volume_m3))
+            if not K < 0:
+                raise CaseError(f"material.composition: K = {K:g} J/m3 >= 0 at {self.T:.2f} K, martensite cannot "
+                                "form; lower the temperature (or temperature_K = 'Ms')")
+            return K
         if mat.carbon_mole_fraction is None:
             if mat.K_J_m3 is None:
                 raise CaseError("material.K_J_m3: missing; give K [J/m3] or material.carbon_mole_fraction")
@@ -679,6 +707,7 @@ class Martensite(GridModel):
         out = {
             "dt_s": float(self.dt), "dt_limit_s": float(self.dt_limit), "driving_force_scale": float(self.S),
             "K_J_m3": float(self.K), "shear_modulus_Pa": float(self.mu), "aspect_ratio_input": float(self.aspect0),
+            "temperature_K": float(self.T),
             "martensite_fraction": self.martensite_fraction(), "n_plates": int(self.n_plates),
             "n_plates_grown": int(np.count_nonzero(t["volume_cells"] > 100)),
         }

@@ -310,3 +310,102 @@ class Steel:
     def __repr__(self) -> str:
         comp = ", ".join(f"{k}={v:.4g}" for k, v in sorted(self.x.items()))
         return f"Steel(mole fractions: {comp}; {Path(self.tdb_path).name})"
+
+
+# ---------------------------------------------------------------------- fixed-T Fe–C layout
+def fec_vector(P: np.ndarray, T: float) -> np.ndarray:
+    """A phase of a steel (packed vector ``P`` of :mod:`mesosteel.thermo.paraeq`) rewritten
+    at one temperature T [K] in the layout of the binary Fe–C kernels
+    (:mod:`mesosteel.thermo.database`), so that :func:`mesosteel.thermo.kernels.fixed_T_coeffs`
+    and the ``*_fixed_T`` kernels evaluate the steel unchanged.
+
+    At fixed T and fixed substitutional ratios the formula-unit energy is G_f(y) = Σ_k c_k y^k
+    + RT·a·Σ y_i ln y_i + bRT·[y ln y + (1−y) ln(1−y)] + G_mag(y). A polynomial of degree
+    ≤ 4 is exactly (1−y)G0 + yG1 + y(1−y)[L0 + L1(2y−1) + L2(2y−1)²] (G0 = c_0,
+    G1 = Σ c_k, L from the quotient by y(1−y)); the constant substitutional entropy goes into
+    both end members; T_C and β linear in y are the Fe–C form (1−y)·v_Va + y·v_C. The vector
+    has one temperature range with constant coefficients: it is valid at T only.
+    Raises :class:`TDBError` where the phase does not fit (degree > 4, T_C or β not linear in
+    y, temperature-dependent T_C or β).
+    """
+    from . import database as D
+
+    T = float(T)
+    Q = pe.at_temperature(P, T)
+    H = Q[:pe.HEADER]
+    c = []
+    for f in range(3):
+        K = int(H[pe.H_K + f])
+        o = int(H[pe.H_OFF + f])
+        c.append(Q[o:o + K * pe.ROW].reshape(K, pe.ROW)[:, 1].copy())
+    g = np.zeros(5)
+    if c[0].size > 5:
+        raise TDBError(f"the energy of this phase is of degree {c[0].size - 1} in the carbon site "
+                       "fraction; the fixed-temperature kernels take at most 4")
+    g[:c[0].size] = c[0]
+    mag = []
+    for f in (1, 2):
+        v = np.zeros(4)
+        v[:c[f].size] = c[f][:4]
+        if c[f].size > 4 or np.any(v[2:] != 0.0):
+            raise TDBError("the Curie temperature or magnetic moment of this phase is not linear in the "
+                           "carbon site fraction; the fixed-temperature kernels need it linear")
+        mag.append((v[0], v[0] + v[1]))
+    if not H[pe.H_MAG]:
+        mag = [(0.0, 0.0), (0.0, 0.0)]
+    # quotient q(y) of P(y) − (1−y)c0 − y P(1) by y(1−y): −Σ_{k≥2} c_k (1 + y + … + y^(k−2))
+    q = np.zeros(3)
+    for k in range(2, 5):
+        q[:k - 1] -= g[k]
+    const = R_GAS_FEC * T * H[pe.H_SSUB]
+    P_out = np.zeros(D.PACKED_SIZE)
+    P_out[D.I_MODEL] = D.MODEL_INTERSTITIAL
+    P_out[D.I_A], P_out[D.I_B], P_out[D.I_R] = H[pe.H_A], H[pe.H_B], H[pe.H_R]
+    P_out[D.I_P] = _structure_factor(H) if H[pe.H_MAG] else 1.0
+    P_out[D.I_AFM] = H[pe.H_AFM]
+    (P_out[D.I_TCVA], P_out[D.I_TCC]), (P_out[D.I_BVA], P_out[D.I_BC]) = mag
+    P_out[D.I_INVA], P_out[D.I_INVB] = 1.0 / H[pe.H_A], 1.0 / H[pe.H_B]
+    if H[pe.H_MAG]:
+        P_out[D.I_MINVA], P_out[D.I_MC1], P_out[D.I_MC2] = H[pe.H_IA], H[pe.H_C1], H[pe.H_C2]
+    b0 = P_out[D.I_BVA] if P_out[D.I_BVA] > 0 else P_out[D.I_BVA] / P_out[D.I_AFM]
+    P_out[D.I_LB0] = math.log1p(b0)
+    P_out[D.I_NL] = 3
+    P_out[D.I_NR] = 1
+    P_out[D.I_BP] = 1e300
+    coeffs = (g[0] + const, g.sum() + const,                     # G0, G1
+              q[0] + q[1] / 2 + q[2] / 4, q[1] / 2 + q[2] / 2, q[2] / 4)  # L0, L1, L2 (s = 2y − 1)
+    for k, v in enumerate(coeffs):
+        P_out[D.I_COEF + k * D.BLOCK] = v
+    return P_out
+
+
+#: gas constant of the para-equilibrium vectors (pycalphad's), used for their constant terms
+R_GAS_FEC = pe.R_GAS
+
+
+def _structure_factor(H) -> float:
+    """Hillert–Jarl p back from the packed 79/(140 p)."""
+    return 79.0 / (140.0 * H[pe.H_C1])
+
+
+class SteelAtTemperature:
+    """A :class:`Steel` seen through the interface of :class:`mesosteel.thermo.FeC` at one
+    temperature: ``bcc``/``fcc`` are Fe–C-layout vectors (:func:`fec_vector`) valid at ``T``
+    only, for :func:`mesosteel.thermo.kernels.fixed_T_coeffs` and the fixed-T kernels; every
+    other method is the steel's own (exact at any T). ``chemical_potentials`` returns
+    (μ_M, μ_C) as FeC's returns (μ_Fe, μ_C)."""
+
+    def __init__(self, steel: Steel, T: float):
+        self.steel = steel
+        self.T = float(T)
+        self.R = pe.R_GAS
+        self.bcc = fec_vector(steel.alpha, self.T)
+        self.fcc = fec_vector(steel.gamma, self.T)
+
+    def chemical_potentials(self, phase, x, T):
+        """(μ_M [J/mol substitutional atoms], μ_C [J/mol C]) of a phase at x, T [K]."""
+        _, mm, mc, _ = self.steel.properties(phase, x, T)
+        return mm, mc
+
+    def __getattr__(self, name):
+        return getattr(self.steel, name)
