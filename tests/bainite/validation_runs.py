@@ -3,7 +3,7 @@ numbers of docs/validation.md (bainite). Not collected by pytest (minutes of run
 
 Usage::
 
-    PYTHONPATH=src python3 tests/bainite/validation_runs.py [single|sheaf|grains|incomplete|all] [--n N]
+    PYTHONPATH=src python3 tests/bainite/validation_runs.py [single|sheaf|grains|incomplete|superbainite|all] [--n N]
 
 Writes docs/img/bainite-*.png and prints the figures as JSON lines.
 """
@@ -162,11 +162,12 @@ def grains(n=40, steps=6000):
             "sheaf_counts": m.sheaves()["n_subunits"].tolist(), **_short(m.summary())}
 
 
-def incomplete(n=32, steps=None, extra=()):
+def incomplete(n=32, steps=None, extra=(), case="bainite_incomplete_reaction", what="incomplete",
+               img="bainite-incomplete-reaction.png"):
     ov = [f"grid.shape=[{n},{n},{n}]"] + list(extra)
     if steps:
         ov.append(f"run.steps={steps}")
-    m = run_case("bainite_incomplete_reaction", ov)
+    m = run_case(case, ov)
     t0 = time.time()
     last_change = 0
     while m.step < m.case.run.steps:
@@ -194,11 +195,12 @@ def incomplete(n=32, steps=None, extra=()):
     axs[1].axhline(lever, color="k", ls="--", lw=0.8, label="lever rule to x_T0′")
     axs[1].set_xlabel("time [ns]")
     axs[1].legend(fontsize=8)
-    fig.suptitle(f"incomplete reaction, {n}³, 400 °C, x = {s['x_mean']}", fontsize=10)
+    fig.suptitle(f"{m.case.name}: incomplete reaction, {n}³, {m.T - 273.15:.0f} °C, x = {s['x_mean']:.4g}",
+                 fontsize=10)
     fig.tight_layout()
-    fig.savefig(IMG / "bainite-incomplete-reaction.png", dpi=80)
+    fig.savefig(IMG / img, dpi=80)
     plt.close(fig)
-    return {"case": "incomplete", "n": n, "steps": m.step, "last_change_step": last_change,
+    return {"case": what, "n": n, "steps": m.step, "last_change_step": last_change,
             "wall_s": time.time() - t0, "lever_fraction": lever,
             "x_austenite_over_T0p": s["x_austenite_mean"] / x_t0p,
             "fraction_over_lever": s["bainite_fraction"] / lever, **_short(s)}
@@ -212,8 +214,13 @@ if __name__ == "__main__":
     if "--steps" in sys.argv:
         kw["steps"] = int(sys.argv[sys.argv.index("--steps") + 1])
     extra = [a for a in sys.argv[2:] if "=" in a]
-    funcs = {"single": single, "sheaf": sheaf, "grains": grains, "incomplete": incomplete}
+    def superbainite(**kw):
+        return incomplete(**{"n": 24, **kw}, case="bainite_superbainite", what="superbainite",
+                          img="bainite-superbainite.png")
+
+    funcs = {"single": single, "sheaf": sheaf, "grains": grains, "incomplete": incomplete,
+             "superbainite": superbainite}
     for name, f in funcs.items():
         if what in (name, "all"):
-            res = f(**kw, extra=extra) if name == "incomplete" else f(**kw)
+            res = f(**kw, extra=extra) if name in ("incomplete", "superbainite") else f(**kw)
             print(json.dumps(res), flush=True)
