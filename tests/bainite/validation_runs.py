@@ -215,7 +215,7 @@ if __name__ == "__main__":
         kw["steps"] = int(sys.argv[sys.argv.index("--steps") + 1])
     extra = [a for a in sys.argv[2:] if "=" in a]
     def superbainite(**kw):
-        return incomplete(**{"n": 24, **kw}, case="bainite_superbainite", what="superbainite",
+        return incomplete(**{"n": 32, **kw}, case="bainite_superbainite", what="superbainite",
                           img="bainite-superbainite.png")
 
     funcs = {"single": single, "sheaf": sheaf, "grains": grains, "incomplete": incomplete,

@@ -357,7 +357,7 @@ def fec_vector(P: np.ndarray, T: float) -> np.ndarray:
     q = np.zeros(3)
     for k in range(2, 5):
         q[:k - 1] -= g[k]
-    const = R_GAS_FEC * T * H[pe.H_SSUB]
+    const = H[pe.H_R] * T * H[pe.H_SSUB]          # RT·a·Σ y_i ln y_i
     P_out = np.zeros(D.PACKED_SIZE)
     P_out[D.I_MODEL] = D.MODEL_INTERSTITIAL
     P_out[D.I_A], P_out[D.I_B], P_out[D.I_R] = H[pe.H_A], H[pe.H_B], H[pe.H_R]
@@ -377,10 +377,6 @@ def fec_vector(P: np.ndarray, T: float) -> np.ndarray:
     for k, v in enumerate(coeffs):
         P_out[D.I_COEF + k * D.BLOCK] = v
     return P_out
-
-
-#: gas constant of the para-equilibrium vectors (pycalphad's), used for their constant terms
-R_GAS_FEC = pe.R_GAS
 
 
 def _structure_factor(H) -> float:
