@@ -55,11 +55,11 @@ from ..model import GridFrame, choose_dt
 from ..parallel.comm import allreduce_array, get_comm
 from . import martensite_theory as th
 from .base import GridModel, kernel_threads
+from .steel_input import SteelInput, martensite_start, steel_of
 from .grid import Grid
 from .martensite_kernel import isotropic_weights, step_kernel
 from .microstructure import slab_labels_and_ids
 from .nucleation import seed_box, seed_profile
-from .steel_input import SteelInput, martensite_start, steel_of
 
 Matrix3 = list[list[float]]
 
