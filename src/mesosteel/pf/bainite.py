@@ -130,6 +130,8 @@ class BainitePhaseFieldConfig(PhaseFieldConfig):
                                   "limit [-] (0.5 as martensite: a sub-unit against a boundary wall has ~0.5; "
                                   "docs/parts/bainite-decisions.md)")
     stencil: Literal["isotropic"] = Field("isotropic", description="27-point isotropic stencils (only choice)")
+    tile_cells: int = Field(4, ge=2, le=64, description="edge of a tile [cells] when active_tiles is on (4: the "
+                            "expensive bainite cells make a finer active set pay, docs/performance.md)")
 
 
 class CarbonConfig(StrictModel):
