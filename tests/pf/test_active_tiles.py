@@ -26,6 +26,8 @@ FIELDS = ("phi", "ids", "dforce", "c", "labels", "base_ids")
 #: cases whose small variant fills every tile at once (24 nuclei in 48 x 36 x 24 cells): run
 #: at twice the size, so that the comparison includes skipped tiles
 LARGER = {name: {"grid.shape": [96, 72, 48]} for name in ("martensite_24_variants", "martensite_24_variants_stress")}
+#: the superbainite's many nuclei on 16^3 (64 tiles of 4^3) reach every tile: its own 32^3
+LARGER["bainite_superbainite"] = {"grid.shape": [32, 32, 32]}
 
 
 def small_overrides(path: Path) -> dict:
