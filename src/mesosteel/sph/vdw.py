@@ -12,8 +12,9 @@ Case layout (every key is documented in the Config classes below; see docs/sph-v
     model = "sph_vdw"
     [run]            steps (an upper bound: the run stops at equilibrium), dt, output_every
     [sph]            kernel = "lucy" | "cubic" | "hyperbolic", h, h_is_support, H_over_h,
-                     xsph, xsph_epsilon, av_alpha, av_beta
-    [vdw]            shear_viscosity η, bulk_viscosity ζ, conductivity K
+                     xsph, xsph_epsilon, av_alpha, av_beta, integrator
+    [vdw]            shear_viscosity η, bulk_viscosity ζ, conductivity K, heat_conduction
+    [cohesion]       double_count (the cohesion also in the short-range pressure)
     [fluids.A]       a, b, k   (ā, b̄, k̄ of fluid A; fluid B likewise)
     [[pair]]         fluids = ["A", "B"], a, b   (ā_ij, b̄_ij; default √(ā_iā_j), (b̄_i+b̄_j)/2)
     [lattice]        counts, spacing, mass, temperature, mass_fluctuation, boundary,
@@ -35,7 +36,7 @@ from typing import Literal
 
 import numba as nb
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from ..config import CaseBase, StrictModel
 from ..errors import CaseError, ModelRangeError
@@ -70,6 +71,11 @@ class VdwSPHSection(StrictModel):
     av_alpha: float = Field(0.0, ge=0, description="artificial viscosity α_Π (Eq. 4.51) [-]")
     av_beta: float = Field(0.0, ge=0, description="artificial viscosity β_Π (Eq. 4.51) [-]")
     threads: int = Field(0, ge=0, description="Numba threads; 0 = all for 2000+ particles, else 1")
+    integrator: Literal["verlet", "euler", "symplectic_euler"] = Field(
+        "verlet", description="time integration: verlet (kick-drift-kick velocity Verlet, second order), euler "
+        "(forward Euler: positions, velocities and energies from the rates at the start of the step) or "
+        "symplectic_euler (velocities first, positions moved with the new velocities; first order) - the "
+        "thesis states no scheme")
 
 
 class VdwSection(StrictModel):
@@ -78,6 +84,26 @@ class VdwSection(StrictModel):
     shear_viscosity: float = Field(1.0, ge=0, description="shear viscosity η (App. G Eq. 7) [reduced]")
     bulk_viscosity: float = Field(0.1, ge=0, description="bulk viscosity ζ (App. G Eq. 7) [reduced]")
     conductivity: float = Field(5.0, ge=0, description="heat conductivity K (App. G Eqs 10, 29) [reduced]")
+    heat_conduction: Literal["single_step", "two_step"] = Field(
+        "single_step", description="heat-conduction form: single_step (Eqs 4.76 / G 29, the second derivative of "
+        "the kernel approximated by r.grad W/(r^2 + 0.01h^2)) or two_step (Eq. 4.75, the form of Eq. G 24: the flux "
+        "q = -K grad T from Eq. G 19 at every particle, then its divergence in the symmetric form of Eq. G 22)")
+
+
+class CohesionSection(StrictModel):
+    """The ``[cohesion]`` section: how the cohesive (−āρ²) part of the vdW pressure enters."""
+
+    double_count: Literal["none", "energy", "energy_and_momentum"] = Field(
+        "none", description="count the cohesion twice: 'energy' (or true) keeps the full vdW pressure of Eq. G 11, "
+        "with −āρ² over h, in the work term of the energy equation G 24 besides Eq. G 27 (momentum and the "
+        "temperature T = 2(U + ρ^a)/(d k̄) unchanged: the energy is then not conserved); 'energy_and_momentum' keeps "
+        "it in Eqs G 23 and G 24 besides Eqs G 26-27, with the temperature from U = (d/2)k̄T − āρ − ρ^a, the "
+        "energy these equations conserve; 'none' (or false): the cohesion only over H")
+
+    @field_validator("double_count", mode="before")
+    @classmethod
+    def _bool(cls, v):
+        return {True: "energy", False: "none"}.get(v, v) if isinstance(v, bool) else v
 
 
 class VdwFluid(StrictModel):
@@ -145,6 +171,7 @@ class VdwConfig(CaseBase):
 
     sph: VdwSPHSection
     vdw: VdwSection = Field(default_factory=VdwSection)
+    cohesion: CohesionSection = Field(default_factory=CohesionSection)
     fluids: dict[str, VdwFluid] = Field(min_length=1, description="fluids by name (the first is 'fluid 1')")
     pair: list[VdwPair] = Field(default_factory=list, description="explicit ā_ij, b̄_ij of fluid pairs")
     lattice: LatticeSection
@@ -257,6 +284,10 @@ class VdwSPH(Model):
         # derived arrays ---------------------------------------------------------------
         self.rho = np.zeros(n)
         self.rho_a = np.zeros(n)
+        self.rho_ah = np.zeros(n)    # Σ ā_ij m_j W(h): the cohesion over the short kernel
+        self.coh = np.zeros(n)       # cohesive energy per unit mass, −(U − (d/2)k̄T)
+        self.P_short = np.zeros(n)   # pressure of the short-range terms (Eqs G 23-24)
+        self.q = np.zeros((n, 3))    # heat flux of the two-step conduction (Eq. 4.75)
         self.bbar = np.zeros(n)
         self.T = np.zeros(n)
         self.P = np.zeros(n)
@@ -284,7 +315,7 @@ class VdwSPH(Model):
             i = int(bad[0])
             raise CaseError(f"lattice: the initial density {self.rho[i]:.4g} times b̄ = {self.bbar[i]:.4g} is >= 1 "
                             f"(particle {i}); increase lattice.spacing or reduce lattice.mass")
-        self.u = 0.5 * d * self.k_fluid[self.ftype] * lat.temperature - self.rho_a
+        self.u = 0.5 * d * self.k_fluid[self.ftype] * lat.temperature - self._cohesive_energy()
         self._evaluate(self.pos, self.vel, self.u)
 
         # time step --------------------------------------------------------------------
@@ -339,11 +370,21 @@ class VdwSPH(Model):
     def _densities(self, pos):
         nl = self._nl
         vk.densities(pos, self.mass, self.ftype, nl.offsets, self._nshort, nl.indices, self.length, self.periodic, self.kcode,
-                     self.h, self.H, self.dim, self.a_pair, self.b_pair, self.rho, self.rho_a, self.bbar)
+                     self.h, self.H, self.dim, self.a_pair, self.b_pair, self.rho, self.rho_a, self.bbar, self.rho_ah)
+
+    def _cohesive_energy(self) -> np.ndarray:
+        """Cohesive energy per unit mass, U = (d/2)k̄T − coh: ρ^a (the cohesion over H), plus
+        ρ^a_h (= āρ over h) when ``cohesion.double_count = "energy_and_momentum"`` also keeps
+        −āρ² in the short-range force (the potential energy of that extra force) [reduced]."""
+        if self.case.cohesion.double_count == "energy_and_momentum":
+            np.add(self.rho_a, self.rho_ah, out=self.coh)
+        else:
+            self.coh[:] = self.rho_a
+        return self.coh
 
     def _eos(self, u):
-        ib, it = vk.equation_of_state(self.rho, self.rho_a, self.bbar, u, self.ftype, self.k_fluid, self.dim,
-                                      self.T, self.P, self.c)
+        ib, it = vk.equation_of_state(self.rho, self._cohesive_energy(), self.bbar, u, self.ftype, self.k_fluid,
+                                      self.dim, self.T, self.P, self.c)
         if ib >= 0:
             raise ModelRangeError(
                 "density", (ib,), self.step, value=float(self.rho[ib]),
@@ -374,10 +415,22 @@ class VdwSPH(Model):
                            self.dim, eps, self.dvx)
         vmove = vel + self.dvx if eps > 0 else vel
         self._shear_force(pos, self.time if t is None else t)
-        vk.rates(pos, vel, vmove, self.mass, self.rho, self.P, self.c, self.T, self.sigma, self.phi, self.ftype,
+        dc = self.case.cohesion.double_count
+        P_mom = self.P
+        if dc != "none":
+            np.subtract(self.P, self.rho * self.rho_ah, out=self.P_short)   # Eq. G 11 in full over h
+            if dc == "energy_and_momentum":
+                P_mom = self.P_short
+        else:
+            self.P_short[:] = self.P
+        two_step = v.heat_conduction == "two_step"
+        if two_step:
+            vk.heat_flux(pos, self.mass, self.rho, self.T, o, ns, ix, self.length, self.periodic, self.kcode, self.h,
+                         self.dim, v.conductivity, self.q)
+        vk.rates(pos, vel, vmove, self.mass, self.rho, P_mom, self.P_short, self.c, self.T, self.sigma, self.phi, self.ftype,
                  o, ns, ix, self.length, self.periodic, self.kcode, self.h, self.H, self.dim, self.a_pair,
-                 s.av_alpha, s.av_beta, v.conductivity, self.force, self.acc, self.dudt, self.dsdt, self.dsprod,
-                 self.phimax)
+                 s.av_alpha, s.av_beta, v.conductivity, two_step, self.q, self.force, self.acc, self.dudt, self.dsdt,
+                 self.dsprod, self.phimax)
 
     def _dt_limit(self) -> float:
         """Explicit limits (Eqs 4.55-4.56 style) with ĥ = half the short support:
@@ -399,6 +452,8 @@ class VdwSPH(Model):
         return lim
 
     def _step(self, dt):
+        if self.case.sph.integrator != "verlet":
+            return self._step_euler(dt, symplectic=self.case.sph.integrator == "symplectic_euler")
         vh = self.vel + 0.5 * dt * self.acc
         uh = self.u + 0.5 * dt * self.dudt
         ds0, sp0 = self.dsdt.copy(), self.dsprod.copy()
@@ -418,6 +473,24 @@ class VdwSPH(Model):
             self.work_ext += 0.5 * dt * float((self.mass[:, None] * (f0 + self.force) * vh).sum())
         # temperature and pressure of the final state (for output, checks and the next step)
         self._eos(self.u)
+
+    def _step_euler(self, dt, symplectic):
+        """First-order step (``sph.integrator``): forward Euler moves the particles with the
+        old velocities, symplectic Euler with the new ones; velocities, energies and
+        entropies advance with the rates at the start of the step."""
+        vel = self.vel + dt * self.acc
+        new = self.pos + dt * ((vel if symplectic else self.vel) + self.dvx)
+        if self.periodic.any():
+            for a in range(self.dim):
+                if self.periodic[a]:
+                    new[:, a] = self.lo[a] + np.mod(new[:, a] - self.lo[a], self.length[a])
+        if self.force.any():
+            self.work_ext += dt * float((self.mass[:, None] * self.force * self.vel).sum())
+        u = self.u + dt * self.dudt
+        self.ds += dt * self.dsdt
+        self.sprod += dt * self.dsprod
+        self._evaluate(new, vel, u, self.time + dt)
+        self.pos, self.vel, self.u = new, vel, u
 
     def advance(self, nsteps: int) -> None:
         with numba_threads(self._threads()):
@@ -469,8 +542,9 @@ class VdwSPH(Model):
 
     def full_pressure(self) -> np.ndarray:
         """vdW pressure of each particle, P = ρk̄T/(1 − ρb̄) − ρ ρ^a (Eq. 4.71 with the
-        cohesion ā ρ² evaluated as ρ times the cohesive density over H) [reduced]."""
-        return self.P - self.rho * self.rho_a
+        cohesion ā ρ² evaluated as ρ times the cohesive density over H; with
+        ``cohesion.double_count = "energy_and_momentum"`` also − ρ ρ^a_h) [reduced]."""
+        return self.P - self.rho * self._cohesive_energy()
 
     def frame(self) -> ParticleFrame:
         d = self.dim
@@ -486,7 +560,7 @@ class VdwSPH(Model):
                                           "temperature", "entropy")} | {"fluid_type": "1"},
         )
 
-    _STATE = ("pos", "vel", "u", "mass", "rho", "rho_a", "bbar", "T", "P", "c", "sigma", "phi", "dvx", "acc",
+    _STATE = ("pos", "vel", "u", "mass", "rho", "rho_a", "rho_ah", "bbar", "T", "P", "c", "sigma", "phi", "dvx", "acc",
               "dudt", "dsdt", "dsprod", "phimax", "ds", "sprod", "force", "_ring")
 
     def state_arrays(self) -> dict[str, np.ndarray]:

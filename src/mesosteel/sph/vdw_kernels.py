@@ -68,15 +68,18 @@ def partition_short(pos, offsets, idx, length, periodic, r_short, nshort):
 
 @nb.njit(cache=True, parallel=True)
 def densities(pos, mass, ftype, offsets, nshort, idx, length, periodic, kcode, h, H, dim, a_pair, b_pair,
-              rho, rho_a, bbar):
-    """Summation density ρ (kernel h), cohesive density ρ^a (kernel H, weighted by ā_ij)
-    and mixed co-volume b̄ of every particle, in place."""
+              rho, rho_a, bbar, rho_ah):
+    """Summation density ρ (kernel h), cohesive density ρ^a (kernel H, weighted by ā_ij),
+    mixed co-volume b̄ and the cohesive density over the short kernel
+    ρ^a_h = Σ_j ā_ij m_j W_ij(h) (= āρ for one fluid; used when the cohesion is also kept
+    in the short-range pressure) of every particle, in place."""
     w0h = kernel_w(kcode, 0.0, h, dim)
     w0H = kernel_w(kcode, 0.0, H, dim)
     for i in nb.prange(pos.shape[0]):
         ti = ftype[i]
         r_s = mass[i] * w0h
         b_s = b_pair[ti, ti] * mass[i] * w0h
+        ah_s = a_pair[ti, ti] * mass[i] * w0h
         a_s = a_pair[ti, ti] * mass[i] * w0H
         for k in range(offsets[i], offsets[i + 1]):
             j = idx[k]
@@ -87,9 +90,11 @@ def densities(pos, mass, ftype, offsets, nshort, idx, length, periodic, kcode, h
                 w = mass[j] * kernel_w(kcode, r, h, dim)
                 r_s += w
                 b_s += b_pair[ti, tj] * w
+                ah_s += a_pair[ti, tj] * w
         rho[i] = r_s
         rho_a[i] = a_s
         bbar[i] = b_s / r_s
+        rho_ah[i] = ah_s
 
 
 @nb.njit(cache=True, parallel=True)
@@ -185,12 +190,41 @@ def xsph_correction(pos, vel, mass, rho, offsets, nshort, idx, length, periodic,
 
 
 @nb.njit(cache=True, parallel=True)
-def rates(pos, vel, vmove, mass, rho, P, c, T, sigma, phi, ftype, offsets, nshort, idx, length, periodic, kcode, h, H,
-          dim, a_pair, alpha, beta, conductivity, force, acc, dudt, dsdt, dsprod, phimax):
+def heat_flux(pos, mass, rho, T, offsets, nshort, idx, length, periodic, kcode, h, dim, conductivity, q):
+    """Heat flux q_i = −K (∇T)_i with (∇T)_i = Σ_j (m_j/ρ̄_ij)(T_j − T_i) ∇W_ij(h),
+    ρ̄_ij = (ρ_i + ρ_j)/2 (App. G Eqs 10, 19), in place: the first step of the two-step
+    conduction of Eq. 4.75 (the divergence is taken in ``rates``)."""
+    for i in nb.prange(pos.shape[0]):
+        gx = 0.0
+        gy = 0.0
+        gz = 0.0
+        for k in range(offsets[i], offsets[i] + nshort[i]):
+            j = idx[k]
+            dx, dy, dz, r = pair_separation(pos, i, j, length, periodic)
+            if r == 0.0:
+                continue
+            f = mass[j] / (0.5 * (rho[i] + rho[j])) * (T[j] - T[i]) * kernel_dwdr(kcode, r, h, dim) / r
+            gx += f * dx
+            gy += f * dy
+            gz += f * dz
+        q[i, 0] = -conductivity * gx
+        q[i, 1] = -conductivity * gy
+        q[i, 2] = -conductivity * gz
+
+
+@nb.njit(cache=True, parallel=True)
+def rates(pos, vel, vmove, mass, rho, P, Pw, c, T, sigma, phi, ftype, offsets, nshort, idx, length, periodic, kcode, h, H,
+          dim, a_pair, alpha, beta, conductivity, two_step, q, force, acc, dudt, dsdt, dsprod, phimax):
     """Momentum, energy and entropy rates (module docstring) in place. ``vmove`` is the
     velocity the particles move with (v + XSPH correction), used in the reversible work
     terms; ``force`` an external acceleration per particle (the shear ramp), added to
-    ``acc``. ``phimax`` gets max |φ_ij| of the artificial viscosity (for the time step)."""
+    ``acc``. ``phimax`` gets max |φ_ij| of the artificial viscosity (for the time step).
+    ``P`` is the pressure of the short-range momentum terms and ``Pw`` that of the work
+    term (P_i/ρ_i²) Σ_j m_j ṽ_ij·∇W(h): the repulsive one, or the full vdW pressure where
+    the cohesion is counted there too (``cohesion.double_count``). With ``two_step`` the conduction is
+    Eq. 4.75: −(∇·q)_i/ρ_i = −Σ_j m_j (q_i/ρ_i² + q_j/ρ_j²)·∇W(h) from the flux ``q`` of
+    :func:`heat_flux` (energy-conserving pairwise, but with no non-negative pair form: its
+    entropy production is m_i(−∇·q/ρ)_i/T_i and may be negative at a particle); else Eq. G 29."""
     eta2 = 0.01 * h * h
     for i in nb.prange(pos.shape[0]):
         ti = ftype[i]
@@ -204,6 +238,7 @@ def rates(pos, vel, vmove, mass, rho, P, c, T, sigma, phi, ftype, offsets, nshor
         prod_q = 0.0    # non-negative pair form of the conduction entropy
         pm = 0.0
         pri = P[i] / (rho[i] * rho[i])
+        pwi = Pw[i] / (rho[i] * rho[i])
         ri2 = 1.0 / (rho[i] * rho[i])
         for k in range(offsets[i], offsets[i + 1]):
             j = idx[k]
@@ -258,7 +293,10 @@ def rates(pos, vel, vmove, mass, rho, P, c, T, sigma, phi, ftype, offsets, nshor
             work += mj * ((vmove[i, 0] - vmove[j, 0]) * gx + (vmove[i, 1] - vmove[j, 1]) * gy
                           + (vmove[i, 2] - vmove[j, 2]) * gz)
             heat_av += 0.5 * mj * visc * (vx * gx + vy * gy + vz * gz)
-            if conductivity > 0.0:
+            if conductivity > 0.0 and two_step:
+                heat_q -= mj * ((q[i, 0] * ri2 + q[j, 0] * rj2) * gx + (q[i, 1] * ri2 + q[j, 1] * rj2) * gy
+                                + (q[i, 2] * ri2 + q[j, 2] * rj2) * gz)
+            elif conductivity > 0.0:
                 gq = -(dx * gx + dy * gy + dz * gz) / (rho[i] * rho[j] * (r2 + eta2))  # ≥ 0
                 dT = T[j] - T[i]
                 heat_q += 2.0 * conductivity * mj * dT * gq
@@ -267,8 +305,10 @@ def rates(pos, vel, vmove, mass, rho, P, c, T, sigma, phi, ftype, offsets, nshor
         acc[i, 1] = ay + force[i, 1]
         acc[i, 2] = az + force[i, 2]
         irr = phi[i] / rho[i] + heat_av
-        dudt[i] = pri * work + coh + irr + heat_q
+        dudt[i] = pwi * work + coh + irr + heat_q
         dsdt[i] = mass[i] * (irr + heat_q) / T[i]
+        if two_step:
+            prod_q = mass[i] * heat_q / T[i]
         dsprod[i] = mass[i] * irr / T[i] + prod_q
         phimax[i] = pm
 
