@@ -140,7 +140,10 @@ def test_integrator_order_of_accuracy(integrator, order):
 def test_heat_conduction_forms_give_the_laplacian_of_a_sine(form):
     """At rest on a periodic lattice the only energy rate is conduction:
     dU/dt = (K/ρ)∇²T. For T = T0 + δ sin(kx) with kh = 0.17 (L = 72, h = 2) both SPH forms
-    must give −(K/ρ)k²δ sin(kx) to the kernel's smoothing error O((kh)²) ≈ 3 %, and both
+    must give −(K/ρ)k²δ sin(kx). The kernel's smoothing error (k²⟨x²⟩/2 = 0.14 % for Lucy)
+    is small beside the lattice sums of ∇W at Δx/h = 0.375 and, for the single step, the
+    0.01h² regularisation, which shift the result by a few % (−2.4 % single, +2.4 % two
+    step); we allow 5 % (a wrong sign or a K counted twice is off by 200 % or more). Both
     conserve the energy pairwise (Σ m dU/dt = 0 to round-off)."""
     m = vdw_model(**{"lattice.counts": [96, 12], "lattice.boundary": "periodic", "vdw.heat_conduction": form})
     L = m.length[0]
@@ -152,7 +155,7 @@ def test_heat_conduction_forms_give_the_laplacian_of_a_sine(form):
     assert np.allclose(m.T, 0.2 + dT, atol=1e-12)
     expected = -5.0 / m.rho * k**2 * dT
     amp = np.abs(expected).max()
-    assert np.abs(m.dudt - expected).max() < 0.03 * amp
+    assert np.abs(m.dudt - expected).max() < 0.05 * amp
     assert abs((m.mass * m.dudt).sum()) < 1e-12 * (m.mass * np.abs(m.dudt)).sum()
 
 
