@@ -89,6 +89,11 @@ _CITING = [p for d in ("src", "tests", "cases", "benchmarks") for p in (ROOT / d
            if p.suffix in (".py", ".toml") and "__pycache__" not in p.parts]
 
 
+#: citations of notes kept outside the repository (the specification's reading guide, and
+#: an old folder of design notes); built from parts so that this file does not match itself
+_OUTSIDE = r"\b" + "NO" + r"TES\b|docs/" + "parts"
+
+
 def test_no_source_cites_a_file_outside_the_repository():
     """What the code cites must be in the repository: docs/*.md that exist, and the
     sections of docs/thesis-notes.md that it has."""
@@ -98,11 +103,9 @@ def test_no_source_cites_a_file_outside_the_repository():
     sections = set(re.findall(r"\*\*(\d+\.\d+) ", notes)) | set(re.findall(r"^## §(\d+) ", notes, re.M))
     bad = []
     for p in _CITING:
-        if p.name == "test_architecture.py":
-            continue
         text = p.read_text(errors="replace")
-        if re.search(r"\bNOTES\b", text) or "docs/parts" in text:
-            bad.append(f"{p.relative_to(ROOT)}: cites NOTES or docs/parts")
+        if re.search(_OUTSIDE, text):
+            bad.append(f"{p.relative_to(ROOT)}: cites a note outside the repository")
         for doc in set(re.findall(r"docs/([\w.-]+\.md)", text)):
             if not (ROOT / "docs" / doc).is_file():
                 bad.append(f"{p.relative_to(ROOT)}: docs/{doc} does not exist")

@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit
 
 from .kernels import _JIT, _convert, _hj_g_c, _xlogx
-from .tdb import TDBError, cache_dir, file_digest, load_database
+from .tdb import TDBError, cache_dir, file_digest, load_database, write_pickle
 
 #: Version of the template layout (bumped when the derivation changes: invalidates caches).
 TEMPLATE_VERSION = 1
@@ -228,11 +228,7 @@ def template(tdb_path, phase: str, elements) -> dict:
             t = build_template(load_database(tdb_path), phase, els)
         except TDBError as err:  # remembered too: a phase the kernels cannot take stays so
             t = {"error": str(err)}
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp{id(t)}")
-        with open(tmp, "wb") as fh:
-            pickle.dump(t, fh)
-        tmp.replace(path)
+        write_pickle(path, t)
     _TEMPLATES[str(path)] = t
     if "error" in t:
         raise TDBError(t["error"])

@@ -22,6 +22,7 @@ import re
 from pathlib import Path
 
 from ..errors import MesosteelError
+from ..io.atomic import atomic_write, atomic_write_text
 
 #: Elements of the steel subset: iron, carbon and the usual alloying additions. Interstitial
 #: N, B, H, O and the impurities P, S are left out: the para-equilibrium model has carbon as
@@ -198,9 +199,7 @@ def steel_tdb(source: str | Path, elements=STEEL_ELEMENTS, phases=STEEL_PHASES) 
         except OSError as err:
             raise TDBError(f"--tdb {source}: cannot read ({err.strerror})") from None
         sub = subset_tdb(text, elements, phases)
-        tmp = out.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(sub, encoding="utf-8")
-        tmp.replace(out)
+        atomic_write_text(out, sub)
     return out
 
 
@@ -253,13 +252,19 @@ def summary(path: str | Path) -> dict:
         "phases": {name: [sorted(str(s.name) for s in sub) for sub in ph.constituents]
                    for name, ph in dbf.phases.items()},
     }
-    f.parent.mkdir(parents=True, exist_ok=True)
-    tmp = f.with_suffix(f".tmp{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        pickle.dump(out, fh)
-    tmp.replace(f)
+    write_pickle(f, out)
     _SUMMARIES[str(f)] = out
     return out
 
 
 _SUMMARIES: dict[str, dict] = {}
+
+
+def write_pickle(path: Path, obj) -> None:
+    """A cache entry, written atomically (temporary file, then rename: a reader never sees
+    half of it, and two processes filling the cache at once do not clash)."""
+    import pickle
+
+    with atomic_write(path) as tmp:
+        with open(tmp, "wb") as fh:
+            pickle.dump(obj, fh)
