@@ -18,7 +18,10 @@ does not count the time the kernel waits for a core).
 Usage::
 
     python benchmarks/plate_kernels.py --base /tmp/base/src/mesosteel [--n 64] [--steps 10] [--repeats 5]
-        [--threads N] [--only bainite carbon]
+        [--threads N] [--only bainite carbon] [--demo 1500]
+
+``--demo STEPS`` adds the bainite φ step on the active tiles of the default case (40³, 4³
+tiles) after STEPS steps, the loop shape of ``make demo``.
 """
 from __future__ import annotations
 
@@ -77,7 +80,26 @@ def bainite_state(n: int, grow: int):
     return m
 
 
-def problems(n: int, grow: int):
+def demo_tiles(steps: int):
+    """The bainite φ step's arguments on the default case (40³, 4³ tiles) after ``steps``
+    steps: the active-tile loop of the demo, whose small tiles a dense benchmark state does
+    not exercise."""
+    from mesosteel import driver
+    from mesosteel.config import load_case, read_toml
+    from mesosteel.pf import bainite as B
+
+    m = driver._build_model(load_case(read_toml(Path(__file__).resolve().parents[1] / "cases" / "default.toml")))
+    seen = {}
+    kernel = B.phi_tiles
+    B.phi_tiles = lambda *args: seen.__setitem__("args", args) or kernel(*args)
+    try:
+        m.advance(steps)
+    finally:
+        B.phi_tiles = kernel
+    return seen["args"]
+
+
+def problems(n: int, grow: int, demo: int = 0):
     """name -> (callable(kernel module pair) running one step into fresh buffers, outputs)."""
     mm = martensite_state(n)
     bm = bainite_state(n, grow)
@@ -134,7 +156,19 @@ def problems(n: int, grow: int):
         return (ac,)
 
     out["allen-cahn step"] = allen_cahn
-    return out, n**3, (mm.martensite_fraction(), bm.bainite_fraction())
+    cells = {name: n**3 for name in out}
+    if demo:
+        args = demo_tiles(demo)
+        dbufs = tuple(args[i].copy() for i in (7, 8, 9))  # φ, ids, S·g of the new step
+
+        def demo_phi(MK, BK, PK):
+            hit = np.zeros_like(args[14])
+            BK.phi_tiles(*args[:7], *dbufs, *args[10:14], hit, *args[15:])
+            return dbufs + (hit,)
+
+        out["bainite phi demo tiles"] = demo_phi
+        cells["bainite phi demo tiles"] = int(args[1]) * int(args[2]) ** 3
+    return out, cells, (mm.martensite_fraction(), bm.bainite_fraction())
 
 
 def main(argv=None) -> int:
@@ -145,6 +179,8 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--demo", type=int, default=0, metavar="STEPS",
+                    help="also time the bainite φ step on the default case's active tiles after STEPS steps")
     ap.add_argument("--only", nargs="*", default=None, help="time only the kernels whose names contain these words")
     a = ap.parse_args(argv)
     import numba
@@ -157,7 +193,7 @@ def main(argv=None) -> int:
 
     old = load_base(a.base.resolve())
     new = (MK, BK, PK)
-    probs, cells, fractions = problems(a.n, a.grow)
+    probs, cells, fractions = problems(a.n, a.grow, a.demo)
     if a.only:
         probs = {k: v for k, v in probs.items() if any(o in k for o in a.only)}
     worst = 0
@@ -179,8 +215,8 @@ def main(argv=None) -> int:
                 t, cpu = time.perf_counter(), time.process_time()
                 for _ in range(a.steps):
                     run(*mods)
-                rates.setdefault((name, tag), []).append(cells * a.steps / (time.perf_counter() - t))
-                cpu_rates.setdefault((name, tag), []).append(cells * a.steps / (time.process_time() - cpu))
+                rates.setdefault((name, tag), []).append(cells[name] * a.steps / (time.perf_counter() - t))
+                cpu_rates.setdefault((name, tag), []).append(cells[name] * a.steps / (time.process_time() - cpu))
     load1 = os.getloadavg()[0]
     print(f"grid {a.n}^3, plate fraction {fractions[0]:.4f}, sub-unit fraction {fractions[1]:.4f}, threads "
           f"{numba.get_num_threads()}, load {load0:.1f} -> {load1:.1f}, {a.steps} steps x {a.repeats} repeats")

@@ -39,7 +39,7 @@ def _kernels():
     from mesosteel.gpu import sph_cuda as S
 
     cells = (f, F1, B1, I1, I1, I1, I1)  # radius, length, periodic, ncell, cid, start, order
-    nbr = (I1, F1, F1, F1, F1)  # the 27-neighbour table of mesosteel.pf.plate_cell
+    nbr = (I1, F1, F1, F1, F1, i, i)  # the 27-neighbour table and strides of mesosteel.pf.plate_cell
     model = (i, i, f, f, f, f, f, f)  # n_grains, stencil, claim, a_lap, a_well, scale, mobility, dt
     yield from [
         ("fill_x", G._fill_x, (F3, i, f, f)), ("fill_y", G._fill_y, (F3, i, f, f)), ("fill_z", G._fill_z, (F3, i, f, f)),
@@ -51,6 +51,7 @@ def _kernels():
         # bainite: the CALPHAD functions are inlined device twins (mesosteel.gpu.twin)
         ("bainite_phi", BC._phi_step, (F3, I3, F3, F3, I3, F3, (I1, I1), F2, F2, (F1, F1, F1, F1, f, f, f, f), model, I1,
                                        (F2, f), nbr, I1)),
+        ("claimable", BC._claimable, (I1, I1, I1)),
         ("carbon_potential", BC._carbon_potential, (F3, F3, F3, F3, F1, F1, F1, F1, i, f, f, f, f, f, f, b)),
         ("carbon_update", BC._carbon_update, (F3, F3, F3, F3, f)),
         ("plate_volumes", BC._plate_volumes, (F3, I3, i, I1)), ("release", BC._release, (F3, I3, I3, I1)),

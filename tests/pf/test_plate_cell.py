@@ -84,7 +84,8 @@ def test_claim_rule():
         ids.reshape(-1)[q], phi.reshape(-1)[q] = pid, p
 
     def claim(threshold=1e-3):
-        return PC.claim_plate((phi.reshape(-1), ids.reshape(-1)), c, offs, (parent, active), 1, n_grains, threshold)
+        return PC.claim_plate((phi.reshape(-1), ids.reshape(-1)), c, _nbr(), (PC.growing_parents(parent, active), active),
+                              1, n_grains, threshold)
 
     assert claim() == -1
     put(0, 3, 0.2)

@@ -26,6 +26,7 @@ import numpy as np
 from numba import cuda
 
 from ..pf import bainite_kernel as BK
+from ..pf import plate_cell as PC
 from .grid_cuda import THREADS, blocks
 from .pf_cuda import interior_cell, neighbour_table_device
 from .twin import device_twin
@@ -36,6 +37,7 @@ def _n_interior(a) -> int:
 
 
 _bainite_cell = device_twin(BK.bainite_cell)
+_growing_parent = device_twin(PC.growing_parent)
 _potential_cell = device_twin(BK._potential_cell)
 _carbon_cell = device_twin(BK._carbon_cell)
 
@@ -52,6 +54,13 @@ def _phi_step(phi, ids, c, phi_new, ids_new, dforce, plates, Q0, P, thermo, mode
         cuda.atomic.add(nclaim, 0, 1)
 
 
+@cuda.jit
+def _claimable(parent, active, out):
+    b = cuda.grid(1)
+    if b < out.shape[0]:
+        out[b] = _growing_parent(parent, active, b)
+
+
 def bainite_phi_step_device(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, centre,
                             hit_r2, n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa, Qg, Pg,
                             vm, e_stored, xlo, xhi, nclaim) -> None:
@@ -59,8 +68,11 @@ def bainite_phi_step_device(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P
     the number of cells that joined a sub-unit is added to ``nclaim`` (device int64 (1,))."""
     model = (int(n_grains), 0, float(claim), float(a_lap), float(a_well), float(scale), float(mobility), float(dt))
     thermo = (Qa, Pa, Qg, Pg, float(vm), float(e_stored), float(xlo), float(xhi))
+    n = int(parent.shape[0])
+    claimable = cuda.device_array(n, dtype=np.int64)
+    _claimable[blocks(n), THREADS](parent, active, claimable)
     _phi_step[blocks(_n_interior(phi)), THREADS](
-        phi, ids, c, phi_new, ids_new, dforce, (parent, active), Q0, P, thermo, model, hit, (centre, float(hit_r2)),
+        phi, ids, c, phi_new, ids_new, dforce, (claimable, active), Q0, P, thermo, model, hit, (centre, float(hit_r2)),
         neighbour_table_device(w, phi.shape), nclaim)
 
 

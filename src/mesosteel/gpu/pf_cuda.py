@@ -127,8 +127,10 @@ def neighbour_table_device(w, padded_shape):
 
     def make():
         host = w.copy_to_host() if hasattr(w, "copy_to_host") else np.asarray(w, dtype=np.float64)
-        # the Python source of the CPU function, run by NumPy on the host (27 entries)
-        return tuple(cuda.to_device(t) for t in neighbour_table.py_func(host, sx, sy))
+        # the Python source of the CPU function, run by NumPy on the host (27 entries and
+        # the two strides)
+        *tables, sx_, sy_ = neighbour_table.py_func(host, sx, sy)
+        return tuple(cuda.to_device(t) for t in tables) + (sx_, sy_)
 
     return _constant(("nbr", id(w), sx, sy), w, make)
 

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..thermo import kernels as TK
 from .martensite_kernel import JOINED, KEPT, STEPPED
-from .plate_cell import claim_plate, neighbour_table, plate_phi
+from .plate_cell import claim_plate, growing_parents, neighbour_table, plate_phi
 from .tiles import TILE, all_tiles, tile_box
 
 
@@ -143,7 +143,7 @@ def bainite_cell(fields, c, nbr, plates, Q0, P, thermo, model, hit, contact, pos
     p0 = ph[cu]
     joined = False
     if a >= 1 and a <= n_grains:
-        best = claim_plate(fields, c, nbr[0], plates, a, n_grains, model[2])
+        best = claim_plate(fields, c, nbr, plates, a, n_grains, model[2])
         if best >= 0:
             # growth rule: ΔG(γ→α) at this cell's carbon below −E (T0′)
             Qa, Pa, Qg, Pg, vm, e_stored, xlo, xhi = thermo
@@ -211,21 +211,27 @@ def phi_tiles(tiles, ntiles, tile, changed, phi, ids, c, phi_new, ids_new, dforc
     nz = phi.shape[2] - 2
     sy = nz + 2
     sx = (ny + 2) * (nz + 2)
-    fields = (phi.reshape(-1), ids.reshape(-1), c.reshape(-1))
+    ph = phi.reshape(-1)
+    idf = ids.reshape(-1)
+    cf = c.reshape(-1)
     phn = phi_new.reshape(-1)
     idn = ids_new.reshape(-1)
     dff = dforce.reshape(-1)
-    nbr = neighbour_table(w, sx, sy)
-    plates = (parent, active)
-    model = (n_grains, 0, claim, a_lap, a_well, scale, mobility, dt)  # the isotropic stencil
-    thermo = (Qa, Pa, Qg, Pg, vm, e_stored, xlo, xhi)
-    contact = (centre, hit_r2)
+    offs, wts, ex, ey, ez, sx, sy = neighbour_table(w, sx, sy)
+    claimable = growing_parents(parent, active)
     nty = (ny + tile - 1) // tile
     ntz = (nz + tile - 1) // tile
     i_end = nx + 1 if i_hi < 0 else i_hi
     nclaim = np.zeros(ntiles, dtype=np.int64)
     for tt in nb.prange(ntiles):
         t = tiles[tt]
+        # the argument tuples are built inside the parallel body (see .plate_cell)
+        fields = (ph, idf, cf)
+        nbr = (offs, wts, ex, ey, ez, sx, sy)
+        plates = (claimable, active)
+        model = (n_grains, 0, claim, a_lap, a_well, scale, mobility, dt)  # the isotropic stencil
+        thermo = (Qa, Pa, Qg, Pg, vm, e_stored, xlo, xhi)
+        contact = (centre, hit_r2)
         ia, ib, ja, jb, ka, kb = tile_box(t, tile, nty, ntz, i_lo, i_end, ny, nz)
         ch = False
         for i in range(ia, ib):

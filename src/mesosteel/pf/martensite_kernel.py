@@ -73,7 +73,7 @@ def martensite_cell(fields, c, nbr, plates, Q, model, phi_new, ids_new, dforce):
     p0 = ph[cu]
     joined = False
     if a >= 1 and a <= n_grains:
-        best = claim_plate(fields, c, nbr[0], plates, a, n_grains, model[2])
+        best = claim_plate(fields, c, nbr, plates, a, n_grains, model[2])
         if best < 0:
             phi_new[cu] = p0
             ids_new[cu] = a
@@ -127,19 +127,24 @@ def step_tiles(tiles, ntiles, tile, changed, phi, ids, phi_new, ids_new, dforce,
     nz = phi.shape[2] - 2
     sy = nz + 2
     sx = (ny + 2) * (nz + 2)
-    fields = (phi.reshape(-1), ids.reshape(-1))
+    ph = phi.reshape(-1)
+    idf = ids.reshape(-1)
     phn = phi_new.reshape(-1)
     idn = ids_new.reshape(-1)
     dff = dforce.reshape(-1)
-    nbr = neighbour_table(w, sx, sy)
-    plates = (parent, np.ones_like(parent))  # every plate grows
-    model = (n_grains, stencil, claim, a_lap, a_well, scale, mobility, dt)
+    offs, wts, ex, ey, ez, sx, sy = neighbour_table(w, sx, sy)
+    grows = np.ones_like(parent)  # every plate grows: claimable = parent
     nty = (ny + tile - 1) // tile
     ntz = (nz + tile - 1) // tile
     i_end = nx + 1 if i_hi < 0 else i_hi
     nclaim = np.zeros(ntiles, dtype=np.int64)
     for tt in nb.prange(ntiles):
         t = tiles[tt]
+        # the argument tuples are built inside the parallel body (see .plate_cell)
+        fields = (ph, idf)
+        nbr = (offs, wts, ex, ey, ez, sx, sy)
+        plates = (parent, grows)
+        model = (n_grains, stencil, claim, a_lap, a_well, scale, mobility, dt)
         ia, ib, ja, jb, ka, kb = tile_box(t, tile, nty, ntz, i_lo, i_end, ny, nz)
         ch = False
         for i in range(ia, ib):

@@ -17,12 +17,13 @@ the data travel together:
 ``c``
     the cell's flat index (int64) in those views. A neighbour is ``c + offs[m]``, read
     through an unsigned index so that Numba skips the negative-index wraparound test.
-``nbr = (offs, wts, ex, ey, ez)``
+``nbr = (offs, wts, ex, ey, ez, sx, sy)``
     the 27-neighbour table of :func:`neighbour_table` (C order of the offsets di, dj, dk,
     so ``m = 13`` is the cell itself and 22, 4, 16, 10, 14, 12 are its +x, −x, +y, −y, +z,
-    −z faces).
-``plates = (parent, active)``
-    per id: the austenite grain of a plate (−1 for other ids) and 1 while the plate grows.
+    −z faces) and the x and y strides of the flat views (z stride 1).
+``plates = (claimable, active)``
+    per id: the austenite grain of a plate while the plate grows, −1 for every other id
+    and for a stopped plate (:func:`growing_parents`), and 1 while the plate grows.
 ``model = (n_grains, stencil, claim, a_lap, a_well, scale, mobility, dt)``
     ids 1..n_grains are austenite grains; stencil 0 isotropic 27-point, 1 central
     2-point / 7-point; the φ a plate neighbour must exceed for an austenite cell to join
@@ -30,6 +31,13 @@ the data travel together:
 ``q = (xx, yy, zz, xy, xz, yz)``
     the driving-force matrix [J/m³] of the cell's plate *at this cell*: martensite's
     from its variant (and stress), bainite's from the cell's carbon (Eq. 3.31).
+
+The CPU tile loops build these tuples *inside* their ``prange`` body from arrays passed to
+the parallel loop one by one: a tuple of arrays made before the loop and captured by it
+made the bainite φ step of the demo case 8–13 % slower (``benchmarks/plate_kernels.py
+--demo``). The claim scan computes its 27 offsets from the strides and reads one table
+(``claimable``) per plate neighbour: the table-driven scan with a second ``active`` test
+was 12–25 % slower on a martensite state where nearly every cell only scans.
 
 Gradients are in grid units (∇φ per grid spacing, ∇²φ·Δx²), as
 :mod:`.martensite_kernel` documents.
@@ -49,7 +57,8 @@ def dwell(p):
 @nb.njit(cache=True)
 def neighbour_table(w, sx, sy):
     """Flat offsets, weights and unit vectors of the 27 neighbours (C order of di, dj, dk)
-    for x and y strides ``sx``, ``sy`` of a padded array (z stride 1)."""
+    for x and y strides ``sx``, ``sy`` of a padded array (z stride 1), and the strides:
+    the ``nbr`` tuple of the module docstring."""
     offs = np.empty(27, dtype=np.int64)
     wts = np.empty(27)
     ex = np.empty(27)
@@ -65,28 +74,48 @@ def neighbour_table(w, sx, sy):
                 ey[m] = dj
                 ez[m] = dk
                 m += 1
-    return offs, wts, ex, ey, ez
+    return offs, wts, ex, ey, ez, sx, sy
 
 
 @nb.njit(cache=True, inline="always")
-def claim_plate(fields, c, offs, plates, a, n_grains, claim):
+def growing_parent(parent, active, b):
+    """Entry ``b`` of ``claimable``: the grain of plate ``b`` while it grows, else −1."""
+    return parent[b] if active[b] == 1 else -1
+
+
+@nb.njit(cache=True)
+def growing_parents(parent, active):
+    """The ``claimable`` table of ``plates`` (:func:`growing_parent` of every id)."""
+    out = np.empty_like(parent)
+    for b in range(parent.shape[0]):
+        out[b] = growing_parent(parent, active, b)
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def claim_plate(fields, c, nbr, plates, a, n_grains, claim):
     """The plate an austenite cell of grain ``a`` joins: among its neighbours that belong
     to a growing plate of grain ``a`` with φ > ``claim``, the one with the largest φ (the
     first in neighbour order on a tie); −1 if there is none."""
     ph = fields[0]
     idf = fields[1]
-    parent, active = plates
+    claimable = plates[0]
+    sx = nbr[5]
+    sy = nbr[6]
     best = -1
     bphi = claim
-    for m in range(27):
-        q = np.uint64(c + offs[m])
-        b = idf[q]
-        if b > n_grains:
-            if parent[b] == a and active[b] == 1:
-                pb = ph[q]
-                if pb > bphi:
-                    bphi = pb
-                    best = b
+    for di in range(-1, 2):  # the order of the neighbour table
+        for dj in range(-1, 2):
+            row = c + di * sx + dj * sy
+            for dk in range(-1, 2):
+                q = np.uint64(row + dk)
+                b = idf[q]
+                if b > n_grains:
+                    if claimable[b] == a:
+                        pb = ph[q]
+                        if pb > bphi:
+                            bphi = pb
+                            best = b
     return best
 
 
@@ -106,7 +135,7 @@ def masked_stencil(fields, c, nbr, stencil, a, pc):
     sum to 1); 1: central differences and the 7-point Laplacian."""
     ph = fields[0]
     idf = fields[1]
-    offs, wts, ex, ey, ez = nbr
+    offs, wts, ex, ey, ez = nbr[0], nbr[1], nbr[2], nbr[3], nbr[4]
     if stencil == 0:
         gx = 0.0
         gy = 0.0
