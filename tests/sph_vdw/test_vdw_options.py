@@ -136,16 +136,17 @@ def test_integrator_order_of_accuracy(integrator, order):
 # heat conduction: Eq. G 29 (single step) and Eq. 4.75 (two step)
 
 
-@pytest.mark.parametrize("form", ["single_step", "two_step"])
-def test_heat_conduction_forms_give_the_laplacian_of_a_sine(form):
+@pytest.mark.parametrize("form, softening", [("single_step", 0.01), ("two_step", 0.01), ("single_step", 0.0)])
+def test_heat_conduction_forms_give_the_laplacian_of_a_sine(form, softening):
     """At rest on a periodic lattice the only energy rate is conduction:
     dU/dt = (K/ρ)∇²T. For T = T0 + δ sin(kx) with kh = 0.17 (L = 72, h = 2) both SPH forms
     must give −(K/ρ)k²δ sin(kx). The kernel's smoothing error (k²⟨x²⟩/2 = 0.14 % for Lucy)
     is small beside the lattice sums of ∇W at Δx/h = 0.375 and, for the single step, the
-    0.01h² regularisation, which shift the result by a few % (−2.4 % single, +2.4 % two
-    step); we allow 5 % (a wrong sign or a K counted twice is off by 200 % or more). Both
-    conserve the energy pairwise (Σ m dU/dt = 0 to round-off)."""
-    m = vdw_model(**{"lattice.counts": [96, 12], "lattice.boundary": "periodic", "vdw.heat_conduction": form})
+    0.01h² regularisation (``vdw.conduction_softening``), which shift the result by a few %
+    (−2.4 % single, +2.4 % two step); we allow 5 % (a wrong sign or a K counted twice is off
+    by 200 % or more). All conserve the energy pairwise (Σ m dU/dt = 0 to round-off)."""
+    m = vdw_model(**{"lattice.counts": [96, 12], "lattice.boundary": "periodic", "vdw.heat_conduction": form,
+                     "vdw.conduction_softening": softening})
     L = m.length[0]
     k = 2 * np.pi / L
     x = m.pos[:, 0]
@@ -186,3 +187,38 @@ def test_a_run_that_leaves_the_valid_range_reports_that_error(tmp_path):
     assert status.startswith("failed: temperature is not positive")
     kept = sorted(p.name for p in (tmp_path / "o" / "checkpoints").glob("ckpt_*.h5"))
     assert kept and kept[-1] == "ckpt_00000200.h5", kept  # the last good one, before step 203
+
+
+# viscous heating: σ:∇v (default) and the pair form of Eq. G 25
+
+
+@pytest.mark.parametrize("counts, factor", [([12, 96], lambda eta, zeta: 25 * eta / 24 + zeta / 8),
+                                            ([8, 48, 8], lambda eta, zeta: eta)])
+def test_pairwise_dissipation_of_a_shear_wave(counts, factor):
+    """A shear wave v_x = V sin(ky) at rest otherwise, on a periodic lattice (kh = 0.17 in
+    2D, 0.35 in 3D; Lucy, h = 2). The continuum limit of the pair sum of Eq. G 25 for a
+    local shear rate γ follows from ∫W dV = 1 and the angular means of y² and x²y²/r²:
+    in 3D φ = ηγ², the viscous heating σ:∇v of a Newtonian fluid (its bulk term drops out of
+    a shear); in 2D φ = (25η/24 + ζ/8)γ², 4 % + ζ/8 above it (App. G applies the 3D form in
+    2D). The lattice sums at Δx/h = 0.375 and the smoothing shift the result by a few %;
+    we allow 5 % of the peak (a missing 1/r² or a wrong coefficient is off by 20 % or more).
+    The default (σ:∇v) gives ηγ² in both, to the same tolerance."""
+    eta, zeta, V = 1.0, 0.1, 0.02
+    over = {"lattice.counts": counts, "lattice.boundary": "periodic", "sph.h": 2.0, "sph.H_over_h": 1.0}
+    for form, f in (("pairwise", factor(eta, zeta)), ("stress", eta)):
+        m = vdw_model(**over, **{"vdw.dissipation": form})
+        k = 2 * np.pi / m.length[1]
+        y = m.pos[:, 1]
+        m.vel[:] = 0.0
+        m.vel[:, 0] = V * np.sin(k * y)
+        m._evaluate(m.pos, m.vel, m.u)
+        expected = f * (V * k * np.cos(k * y)) ** 2
+        assert np.abs(m.phi - expected).max() < 0.05 * expected.max(), form
+        assert m.phi.min() >= -1e-12 * expected.max()
+
+
+def test_pairwise_dissipation_needs_a_non_negative_form():
+    from mesosteel.errors import CaseError
+
+    with pytest.raises(CaseError, match="bulk_viscosity"):
+        vdw_model(**{"vdw.dissipation": "pairwise", "vdw.bulk_viscosity": 2.0})

@@ -13,7 +13,8 @@ Case layout (every key is documented in the Config classes below; see docs/sph-v
     [run]            steps (an upper bound: the run stops at equilibrium), dt, output_every
     [sph]            kernel = "lucy" | "cubic" | "hyperbolic", h, h_is_support, H_over_h,
                      xsph, xsph_epsilon, av_alpha, av_beta, integrator
-    [vdw]            shear_viscosity η, bulk_viscosity ζ, conductivity K, heat_conduction
+    [vdw]            shear_viscosity η, bulk_viscosity ζ, conductivity K, dissipation, heat_conduction,
+                     conduction_softening
     [cohesion]       double_count (the cohesion also in the short-range pressure)
     [fluids.A]       a, b, k   (ā, b̄, k̄ of fluid A; fluid B likewise)
     [[pair]]         fluids = ["A", "B"], a, b   (ā_ij, b̄_ij; default √(ā_iā_j), (b̄_i+b̄_j)/2)
@@ -84,10 +85,27 @@ class VdwSection(StrictModel):
     shear_viscosity: float = Field(1.0, ge=0, description="shear viscosity η (App. G Eq. 7) [reduced]")
     bulk_viscosity: float = Field(0.1, ge=0, description="bulk viscosity ζ (App. G Eq. 7) [reduced]")
     conductivity: float = Field(5.0, ge=0, description="heat conductivity K (App. G Eqs 10, 29) [reduced]")
+    dissipation: Literal["stress", "pairwise"] = Field(
+        "stress", description="viscous heating: stress (φ = σ:∇v from the velocity gradient of Eq. G 18, Eqs G 8-9, "
+        "the work of the viscous force of the momentum equation) or pairwise (the pair sum of Eq. G 25, "
+        "Σ_j (m_j/ρ_j)(r_ij·∇W/r²)[(ζ/2 − 5η/6)v_ij² − (5/2)(ζ + η/3)(r̂_ij·v_ij)²]: it grows as 1/r for a kernel "
+        "whose gradient does not vanish at r = 0 (hyperbolic), and it is not the work of the viscous force, so the "
+        "energy is not conserved)")
+    conduction_softening: float = Field(
+        0.01, ge=0, description="ε² of the single-step conduction's r² + ε²h² (Eq. G 29: 0.01) [-]; 0 gives the "
+        "unsoftened pair Laplacian (dW/dr)/r, which grows as 1/r for the hyperbolic kernel")
     heat_conduction: Literal["single_step", "two_step"] = Field(
         "single_step", description="heat-conduction form: single_step (Eqs 4.76 / G 29, the second derivative of "
         "the kernel approximated by r.grad W/(r^2 + 0.01h^2)) or two_step (Eq. 4.75, the form of Eq. G 24: the flux "
         "q = -K grad T from Eq. G 19 at every particle, then its divergence in the symmetric form of Eq. G 22)")
+
+
+    @model_validator(mode="after")
+    def _pairwise_non_negative(self):
+        if self.dissipation == "pairwise" and self.bulk_viscosity > 5.0 * self.shear_viscosity / 3.0:
+            raise ValueError("vdw.dissipation = 'pairwise' needs vdw.bulk_viscosity <= 5/3 vdw.shear_viscosity "
+                             "(else Eq. G 25 can cool a particle); lower bulk_viscosity or use dissipation = 'stress'")
+        return self
 
 
 class CohesionSection(StrictModel):
@@ -410,6 +428,9 @@ class VdwSPH(Model):
         o, ns, ix = nl.offsets, self._nshort, nl.indices
         vk.velocity_gradient_stress(pos, vel, self.mass, self.rho, o, ns, ix, self.length, self.periodic, self.kcode,
                                     self.h, self.dim, v.shear_viscosity, v.bulk_viscosity, self.sigma, self.phi)
+        if v.dissipation == "pairwise":
+            vk.pairwise_dissipation(pos, vel, self.mass, self.rho, o, ns, ix, self.length, self.periodic, self.kcode,
+                                    self.h, self.dim, v.shear_viscosity, v.bulk_viscosity, self.phi)
         eps = s.xsph_epsilon if s.xsph else 0.0
         vk.xsph_correction(pos, vel, self.mass, self.rho, o, ns, ix, self.length, self.periodic, self.kcode, self.h,
                            self.dim, eps, self.dvx)
@@ -429,7 +450,7 @@ class VdwSPH(Model):
                          self.dim, v.conductivity, self.q)
         vk.rates(pos, vel, vmove, self.mass, self.rho, P_mom, self.P_short, self.c, self.T, self.sigma, self.phi, self.ftype,
                  o, ns, ix, self.length, self.periodic, self.kcode, self.h, self.H, self.dim, self.a_pair,
-                 s.av_alpha, s.av_beta, v.conductivity, two_step, self.q, self.force, self.acc, self.dudt, self.dsdt,
+                 s.av_alpha, s.av_beta, v.conductivity, v.conduction_softening, two_step, self.q, self.force, self.acc, self.dudt, self.dsdt,
                  self.dsprod, self.phimax)
 
     def _dt_limit(self) -> float:

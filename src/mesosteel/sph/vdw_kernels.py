@@ -17,7 +17,7 @@ Equations (per pair type t_i, t_j: ā_ij = a_pair[t_i, t_j], b̄_ij = b_pair[t_i
   over H through Eqs 4.73/G 26);
 - velocity gradient (tensor form of Eq. G 18, normalised by ρ_i, see vdw-decisions),
   viscous stress Eq. G 7 and dissipation φ_i = σ_i:(∇v)_i = 2η (∇v‾):(∇v‾) + ζ(∇·v)²
-  (Eqs G 8, G 9) ≥ 0;
+  (Eqs G 8, G 9) ≥ 0, or the pair form of Eq. G 25 (:func:`pairwise_dissipation`);
 - momentum, Eqs G 23 and G 26:
   dv_i/dt = Σ_j m_j [−(P_i/ρ_i² + P_j/ρ_j² + Π_ij) I + σ_i/ρ_i² + σ_j/ρ_j²]·∇W(h)
             + 2 Σ_j ā_ij m_j ∇W(H);
@@ -164,6 +164,37 @@ def velocity_gradient_stress(pos, vel, mass, rho, offsets, nshort, idx, length, 
 
 
 @nb.njit(cache=True, parallel=True)
+def pairwise_dissipation(pos, vel, mass, rho, offsets, nshort, idx, length, periodic, kcode, h, dim, eta, zeta, phi):
+    """The viscous heating per unit volume in the pair form of App. G Eq. 25 (``vdw.dissipation
+    = "pairwise"``), in place of σ:∇v:
+
+        φ_i = Σ_j (m_j/ρ_j) (r_ij·∇W/r²) [(ζ/2 − 5η/6) v_ij² − (5/2)(ζ + η/3)(r̂_ij·v_ij)²]
+
+    (Eq. G 25 divided by the particle volume m_i/ρ_i; the printed second sum lacks the 1/r²
+    that makes its dimension that of the first, docs/thesis-notes.md). r_ij·∇W/r² =
+    (dW/dr)/r ≤ 0, so φ_i ≥ 0 while ζ ≤ 5η/3; for a kernel with dW/dr ≠ 0 at r = 0 (the
+    hyperbolic spline) the pair term grows as 1/r when two particles approach."""
+    c1 = 0.5 * zeta - 5.0 * eta / 6.0
+    c2 = -2.5 * (zeta + eta / 3.0)
+    for i in nb.prange(pos.shape[0]):
+        s = 0.0
+        for k in range(offsets[i], offsets[i] + nshort[i]):
+            j = idx[k]
+            dx, dy, dz, r = pair_separation(pos, i, j, length, periodic)
+            if r == 0.0:
+                continue
+            f = kernel_dwdr(kcode, r, h, dim) / r
+            if f == 0.0:
+                continue
+            vx = vel[i, 0] - vel[j, 0]
+            vy = vel[i, 1] - vel[j, 1]
+            vz = vel[i, 2] - vel[j, 2]
+            vr = (vx * dx + vy * dy + vz * dz) / r
+            s += mass[j] / rho[j] * f * (c1 * (vx * vx + vy * vy + vz * vz) + c2 * vr * vr)
+        phi[i] = s
+
+
+@nb.njit(cache=True, parallel=True)
 def xsph_correction(pos, vel, mass, rho, offsets, nshort, idx, length, periodic, kcode, h, dim, eps, dvx):
     """XSPH correction δv_i = ε Σ_j (m_j/ρ̄_ij)(v_j − v_i) W_ij(h), ρ̄_ij = (ρ_i + ρ_j)/2
     (Eq. G 30), in place; dr_i/dt = v_i + δv_i."""
@@ -214,7 +245,7 @@ def heat_flux(pos, mass, rho, T, offsets, nshort, idx, length, periodic, kcode, 
 
 @nb.njit(cache=True, parallel=True)
 def rates(pos, vel, vmove, mass, rho, P, Pw, c, T, sigma, phi, ftype, offsets, nshort, idx, length, periodic, kcode, h, H,
-          dim, a_pair, alpha, beta, conductivity, two_step, q, force, acc, dudt, dsdt, dsprod, phimax):
+          dim, a_pair, alpha, beta, conductivity, softening, two_step, q, force, acc, dudt, dsdt, dsprod, phimax):
     """Momentum, energy and entropy rates (module docstring) in place. ``vmove`` is the
     velocity the particles move with (v + XSPH correction), used in the reversible work
     terms; ``force`` an external acceleration per particle (the shear ramp), added to
@@ -224,8 +255,10 @@ def rates(pos, vel, vmove, mass, rho, P, Pw, c, T, sigma, phi, ftype, offsets, n
     the cohesion is counted there too (``cohesion.double_count``). With ``two_step`` the conduction is
     Eq. 4.75: −(∇·q)_i/ρ_i = −Σ_j m_j (q_i/ρ_i² + q_j/ρ_j²)·∇W(h) from the flux ``q`` of
     :func:`heat_flux` (energy-conserving pairwise, but with no non-negative pair form: its
-    entropy production is m_i(−∇·q/ρ)_i/T_i and may be negative at a particle); else Eq. G 29."""
+    entropy production is m_i(−∇·q/ρ)_i/T_i and may be negative at a particle); else Eq. G 29
+    with r² + ``softening``·h² in its denominator (0.01 in Eq. G 29)."""
     eta2 = 0.01 * h * h
+    soft2 = softening * h * h
     for i in nb.prange(pos.shape[0]):
         ti = ftype[i]
         ax = 0.0
@@ -297,7 +330,7 @@ def rates(pos, vel, vmove, mass, rho, P, Pw, c, T, sigma, phi, ftype, offsets, n
                 heat_q -= mj * ((q[i, 0] * ri2 + q[j, 0] * rj2) * gx + (q[i, 1] * ri2 + q[j, 1] * rj2) * gy
                                 + (q[i, 2] * ri2 + q[j, 2] * rj2) * gz)
             elif conductivity > 0.0:
-                gq = -(dx * gx + dy * gy + dz * gz) / (rho[i] * rho[j] * (r2 + eta2))  # ≥ 0
+                gq = -(dx * gx + dy * gy + dz * gz) / (rho[i] * rho[j] * (r2 + soft2))  # ≥ 0
                 dT = T[j] - T[i]
                 heat_q += 2.0 * conductivity * mj * dT * gq
                 prod_q += conductivity * mass[i] * mj * dT * dT / (T[i] * T[j]) * gq
