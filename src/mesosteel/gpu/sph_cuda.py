@@ -35,41 +35,34 @@ import numpy as np
 from numba import cuda
 
 from ..clock import Clock
+from ..sph import boundaries as _bd
+from ..sph import equations as _eq
+from ..sph import neighbours as _nb
 from ..sph.eos import eos_values
-from ..sph.equations import lennard_jones_over_r, monaghan_viscosity
-from ..sph.kernels import kernel_dwdr_over_r, kernel_w
+from ..sph.equations import lennard_jones_over_r
+from ..sph.kernels import kernel_w
 from .device import check_device_memory, simulator_enabled
 from .grid_cuda import THREADS, blocks
+from .twin import device_twin
 
 FLUID, FIXED, VIRTUAL = 0, 1, 2
+
+# the CPU's cell scan, pair separation and wall reflection, compiled for the device (arrays
+# among their arguments: device twins, which the simulator runs as Python)
+cell_walk = device_twin(_nb.cell_walk)
+walk_cell = device_twin(_nb.walk_cell)
+separation2 = device_twin(_nb.separation2)
+reflect_particle = device_twin(_bd.reflect_particle)
+pair_terms = device_twin(_eq.pair_terms)
+xsph_term = device_twin(_eq._xsph_term)
 
 # --------------------------------------------------------------------------------------
 # The per-pair physics is the CPU code's own: the smoothing kernels (mesosteel.sph.kernels),
 # the equation of state (mesosteel.sph.eos.eos_values), Monaghan's viscosity and the
-# Lennard-Jones wall force (mesosteel.sph.equations) are plain Numba functions that the
-# CUDA target compiles into these kernels. Only the loop shapes are written here.
-
-
-@cuda.jit(device=True, inline=True)
-def _min_image(d, length, periodic):
-    if periodic:
-        if d > 0.5 * length:
-            d -= length
-        elif d < -0.5 * length:
-            d += length
-    return d
-
-
-@cuda.jit(device=True, inline=True)
-def _axis_cell(c, d, ncell, periodic):
-    if ncell < 3:
-        return d
-    k = c - 1 + d
-    if k < 0 or k >= ncell:
-        if not periodic:
-            return -1
-        k %= ncell
-    return k
+# Lennard-Jones wall force (mesosteel.sph.equations), the cell scan and pair separation
+# (mesosteel.sph.neighbours) and the wall reflection (mesosteel.sph.boundaries) are plain
+# Numba functions that the CUDA target compiles into these kernels. Only the loop shapes
+# are written here.
 
 
 # --------------------------------------------------------------------------------------
@@ -103,34 +96,6 @@ def _bounds(pos, n, bmin, bmax):
         for a in range(3):
             cuda.atomic.min(bmin, a, smin[0, a])
             cuda.atomic.max(bmax, a, smax[0, a])
-
-
-def cell_geometry(pmin, pmax, n, radius, box_lo, box_hi, periodic):
-    """(lo, cell, ncell, length) of the cell table, exactly as
-    :func:`mesosteel.sph.neighbours.neighbour_list` sets it up (cells one support wide,
-    periodic axes divided evenly, halved while the table exceeds 8 N + 1024 cells)."""
-    lo = np.empty(3)
-    length = np.zeros(3)
-    ncell = np.ones(3, np.int64)
-    cell = np.ones(3)
-    for a in range(3):
-        if periodic[a]:
-            lo[a], length[a] = box_lo[a], box_hi[a] - box_lo[a]
-            if length[a] < 2 * radius:
-                raise ValueError(f"periodic axis {a} is {length[a]:g} m long, shorter than 2 x the support {radius:g} m")
-            ncell[a] = max(1, int(length[a] // radius))
-            cell[a] = length[a] / ncell[a]
-        else:
-            lo[a] = pmin[a] if n else 0.0
-            ext = (pmax[a] - lo[a]) if n else 0.0
-            ncell[a] = max(1, int(ext // radius) + 1)
-            cell[a] = radius
-    while ncell.prod() > 8 * n + 1024:
-        for a in range(3):
-            if ncell[a] > 1:
-                ncell[a] = max(1, ncell[a] // 2)
-                cell[a] = (length[a] / ncell[a]) if periodic[a] else cell[a] * 2.0
-    return lo, cell, ncell, length
 
 
 @cuda.jit
@@ -233,8 +198,9 @@ class DeviceCells:
         bmax = cuda.to_device(np.full(3, -np.inf))
         if n:
             _bounds[blocks(n), THREADS](pos, n, bmin, bmax)
-        lo, cell, ncell, length = cell_geometry(bmin.copy_to_host(), bmax.copy_to_host(), n, radius,
-                                                np.asarray(box_lo, float), np.asarray(box_hi, float), periodic)
+        pmin, pmax = (bmin.copy_to_host(), bmax.copy_to_host()) if n else (np.zeros(3), np.zeros(3))
+        lo, length, ncell, cell = _nb.cell_geometry_of_bounds(pmin, pmax, n, radius, np.asarray(box_lo, float),
+                                                          np.asarray(box_hi, float), periodic)
         self.lo, self.cell, self.ncell_host = lo, cell, ncell
         ntot = int(ncell.prod())
         self.ntot = ntot
@@ -268,35 +234,18 @@ def _neighbour_counts(pos, radius, length, periodic, ncell, cid, start, order, c
     if i >= n:
         return
     r2max = radius * radius
-    nx = ncell[0] if ncell[0] < 3 else 3
-    ny = ncell[1] if ncell[1] < 3 else 3
-    nz = ncell[2] if ncell[2] < 3 else 3
-    cz = cid[i] % ncell[2]
-    cy = (cid[i] // ncell[2]) % ncell[1]
-    cx = cid[i] // (ncell[2] * ncell[1])
     m = 0
-    for a in range(nx):
-        kx = _axis_cell(cx, a, ncell[0], periodic[0])
-        if kx < 0:
+    walk = cell_walk(cid[i], ncell)
+    for q in range(walk[3] * walk[4] * walk[5]):
+        cell = walk_cell(q, walk, ncell, periodic)
+        if cell < 0:
             continue
-        for b in range(ny):
-            ky = _axis_cell(cy, b, ncell[1], periodic[1])
-            if ky < 0:
+        for s in range(start[cell], start[cell + 1]):
+            j = order[s]
+            if j == i:
                 continue
-            for c in range(nz):
-                kz = _axis_cell(cz, c, ncell[2], periodic[2])
-                if kz < 0:
-                    continue
-                cell = (kx * ncell[1] + ky) * ncell[2] + kz
-                for s in range(start[cell], start[cell + 1]):
-                    j = order[s]
-                    if j == i:
-                        continue
-                    dx = _min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-                    dy = _min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-                    dz = _min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-                    if dx * dx + dy * dy + dz * dz < r2max:
-                        m += 1
+            if separation2(pos, i, j, length, periodic)[3] < r2max:
+                m += 1
     counts[i] = m
 
 
@@ -320,36 +269,19 @@ def _summation_density(pos, mass, kind, radius, length, periodic, ncell, cid, st
     if i >= n or kind[i] == 2:
         return
     r2max = radius * radius
-    nx = ncell[0] if ncell[0] < 3 else 3
-    ny = ncell[1] if ncell[1] < 3 else 3
-    nz = ncell[2] if ncell[2] < 3 else 3
-    cz = cid[i] % ncell[2]
-    cy = (cid[i] // ncell[2]) % ncell[1]
-    cx = cid[i] // (ncell[2] * ncell[1])
     sm = mass[i] * kernel_w(kcode, 0.0, h, dim)
-    for a in range(nx):
-        kx = _axis_cell(cx, a, ncell[0], periodic[0])
-        if kx < 0:
+    walk = cell_walk(cid[i], ncell)
+    for q in range(walk[3] * walk[4] * walk[5]):
+        cell = walk_cell(q, walk, ncell, periodic)
+        if cell < 0:
             continue
-        for b in range(ny):
-            ky = _axis_cell(cy, b, ncell[1], periodic[1])
-            if ky < 0:
+        for s in range(start[cell], start[cell + 1]):
+            j = order[s]
+            if j == i:
                 continue
-            for c in range(nz):
-                kz = _axis_cell(cz, c, ncell[2], periodic[2])
-                if kz < 0:
-                    continue
-                cell = (kx * ncell[1] + ky) * ncell[2] + kz
-                for s in range(start[cell], start[cell + 1]):
-                    j = order[s]
-                    if j == i:
-                        continue
-                    dx = _min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-                    dy = _min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-                    dz = _min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-                    r2 = dx * dx + dy * dy + dz * dz
-                    if r2 < r2max and kind[j] != 2:
-                        sm += mass[j] * kernel_w(kcode, math.sqrt(r2), h, dim)
+            dx, dy, dz, r2 = separation2(pos, i, j, length, periodic)
+            if r2 < r2max and kind[j] != 2:
+                sm += mass[j] * kernel_w(kcode, math.sqrt(r2), h, dim)
     rho[i] = sm
 
 
@@ -392,85 +324,52 @@ def _rates(pos, vel, vcont, mass, rho, p, c, T, ftype, kind, radius, length, per
         fi = ftype[i]
         pi_r2 = p[i] / (rho[i] * rho[i])
         ki = conductivity[fi]
-        nx = ncell[0] if ncell[0] < 3 else 3
-        ny = ncell[1] if ncell[1] < 3 else 3
-        nz = ncell[2] if ncell[2] < 3 else 3
-        cz = cid[i] % ncell[2]
-        cy = (cid[i] // ncell[2]) % ncell[1]
-        cx = cid[i] // (ncell[2] * ncell[1])
-        for a in range(nx):
-            kx = _axis_cell(cx, a, ncell[0], periodic[0])
-            if kx < 0:
+        walk = cell_walk(cid[i], ncell)
+        for q in range(walk[3] * walk[4] * walk[5]):
+            cell = walk_cell(q, walk, ncell, periodic)
+            if cell < 0:
                 continue
-            for bb in range(ny):
-                ky = _axis_cell(cy, bb, ncell[1], periodic[1])
-                if ky < 0:
+            for s in range(start[cell], start[cell + 1]):
+                j = order[s]
+                if j == i:
                     continue
-                for cc in range(nz):
-                    kz = _axis_cell(cz, cc, ncell[2], periodic[2])
-                    if kz < 0:
-                        continue
-                    cell = (kx * ncell[1] + ky) * ncell[2] + kz
-                    for s in range(start[cell], start[cell + 1]):
-                        j = order[s]
-                        if j == i:
-                            continue
-                        dx = _min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-                        dy = _min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-                        dz = _min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-                        r2 = dx * dx + dy * dy + dz * dz
-                        if not r2 < r2max:
-                            continue
-                        r = math.sqrt(r2)
-                        if r == 0.0:
-                            continue
-                        if kind[j] == 2:
-                            if kind[i] == 0 and r < lj_r0:
-                                f = lennard_jones_over_r(r2, lj_d, lj_r0)
-                                ax += f * dx
-                                ay += f * dy
-                                az += f * dz
-                            if wall_friction and xsph_eps > 0.0:
-                                wij = kernel_w(kcode, r, h, dim)
-                                fac = xsph_eps * mass[i] / rho[i] * wij
-                                xx -= fac * vel[i, 0]
-                                xy -= fac * vel[i, 1]
-                                xz -= fac * vel[i, 2]
-                            continue
-                        f = kernel_dwdr_over_r(kcode, r, h, dim)
-                        gx = f * dx
-                        gy = f * dy
-                        gz = f * dz
-                        vx = vel[i, 0] - vel[j, 0]
-                        vy = vel[i, 1] - vel[j, 1]
-                        vz = vel[i, 2] - vel[j, 2]
-                        vdotr = vx * dx + vy * dy + vz * dz
-                        rhobar = 0.5 * (rho[i] + rho[j])
-                        visc = 0.0
-                        if vdotr < 0.0:
-                            visc, mphi = monaghan_viscosity(vdotr, r2, h, eta2, 0.5 * (c[i] + c[j]),
-                                                            2.0 / (rho[i] + rho[j]), alpha, beta)
-                            if mphi > pm:
-                                pm = mphi
-                        mj = mass[j]
-                        term = pi_r2 + p[j] / (rho[j] * rho[j]) + visc
-                        ax -= mj * term * gx
-                        ay -= mj * term * gy
-                        az -= mj * term * gz
-                        vdotg = vx * gx + vy * gy + vz * gz
-                        du += mj * (pi_r2 + 0.5 * visc) * vdotg
-                        dr += mj / rhobar * ((vcont[i, 0] - vcont[j, 0]) * gx + (vcont[i, 1] - vcont[j, 1]) * gy
-                                             + (vcont[i, 2] - vcont[j, 2]) * gz)
-                        kj = conductivity[ftype[j]]
-                        if ki > 0.0 and kj > 0.0:
-                            kij = 4.0 * ki * kj / (ki + kj)
-                            du += mj * kij * (T[i] - T[j]) * (dx * gx + dy * gy + dz * gz) / (rho[i] * rho[j] * (r2 + eta2))
-                        if xsph_eps > 0.0:
-                            wij = kernel_w(kcode, r, h, dim)
-                            fac = xsph_eps * mj / rhobar * wij
-                            xx -= fac * vx
-                            xy -= fac * vy
-                            xz -= fac * vz
+                dx, dy, dz, r2 = separation2(pos, i, j, length, periodic)
+                if not r2 < r2max:
+                    continue
+                r = math.sqrt(r2)
+                if r == 0.0:
+                    continue
+                if kind[j] == 2:
+                    if kind[i] == 0 and r < lj_r0:
+                        f = lennard_jones_over_r(r2, lj_d, lj_r0)
+                        ax += f * dx
+                        ay += f * dy
+                        az += f * dz
+                    if wall_friction and xsph_eps > 0.0:
+                        tx, ty, tz = xsph_term(2, True, xsph_eps, kernel_w(kcode, r, h, dim), mass[i], rho[i], 0.0,
+                                               0.0, vel[i, 0], vel[i, 1], vel[i, 2], 0.0, 0.0, 0.0)
+                        xx += tx
+                        xy += ty
+                        xz += tz
+                    continue
+                vx = vel[i, 0] - vel[j, 0]
+                vy = vel[i, 1] - vel[j, 1]
+                vz = vel[i, 2] - vel[j, 2]
+                gx, gy, gz, term, visc, mphi, vdotg, dvcg, irb, heat, wf = pair_terms(
+                    kcode, h, dim, eta2, alpha, beta, xsph_eps, r, r2, (dx, dy, dz), (vx, vy, vz),
+                    (vcont[i, 0] - vcont[j, 0], vcont[i, 1] - vcont[j, 1], vcont[i, 2] - vcont[j, 2]),
+                    (pi_r2, rho[i], c[i], T[i], ki), (p[j] / (rho[j] * rho[j]), rho[j], c[j], T[j], conductivity[ftype[j]]))
+                if mphi > pm:
+                    pm = mphi
+                mj = mass[j]
+                ax -= mj * term * gx
+                ay -= mj * term * gy
+                az -= mj * term * gz
+                du += mj * ((pi_r2 + 0.5 * visc) * vdotg + heat)
+                dr += mj * irb * dvcg
+                xx -= mj * wf * vx
+                xy -= mj * wf * vy
+                xz -= mj * wf * vz
         if kind[i] == 0:
             ax += g0
             ay += g1
@@ -509,48 +408,26 @@ def _xsph_velocity(pos, vel, mass, rho, kind, radius, length, periodic, ncell, c
     oz = vel[i, 2]
     if kind[i] == 0:
         r2max = radius * radius
-        nx = ncell[0] if ncell[0] < 3 else 3
-        ny = ncell[1] if ncell[1] < 3 else 3
-        nz = ncell[2] if ncell[2] < 3 else 3
-        cz = cid[i] % ncell[2]
-        cy = (cid[i] // ncell[2]) % ncell[1]
-        cx = cid[i] // (ncell[2] * ncell[1])
-        for a in range(nx):
-            kx = _axis_cell(cx, a, ncell[0], periodic[0])
-            if kx < 0:
+        walk = cell_walk(cid[i], ncell)
+        for q in range(walk[3] * walk[4] * walk[5]):
+            cell = walk_cell(q, walk, ncell, periodic)
+            if cell < 0:
                 continue
-            for b in range(ny):
-                ky = _axis_cell(cy, b, ncell[1], periodic[1])
-                if ky < 0:
+            for s in range(start[cell], start[cell + 1]):
+                j = order[s]
+                if j == i:
                     continue
-                for c in range(nz):
-                    kz = _axis_cell(cz, c, ncell[2], periodic[2])
-                    if kz < 0:
-                        continue
-                    cell = (kx * ncell[1] + ky) * ncell[2] + kz
-                    for s in range(start[cell], start[cell + 1]):
-                        j = order[s]
-                        if j == i:
-                            continue
-                        dx = _min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-                        dy = _min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
-                        dz = _min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-                        r2 = dx * dx + dy * dy + dz * dz
-                        if not r2 < r2max:
-                            continue
-                        if kind[j] == 2 and not wall_friction:
-                            continue
-                        wij = kernel_w(kcode, math.sqrt(r2), h, dim)
-                        if kind[j] == 2:
-                            fac = xsph_eps * mass[i] / rho[i] * wij
-                            ox -= fac * vel[i, 0]
-                            oy -= fac * vel[i, 1]
-                            oz -= fac * vel[i, 2]
-                        else:
-                            fac = xsph_eps * mass[j] / (0.5 * (rho[i] + rho[j])) * wij
-                            ox += fac * (vel[j, 0] - vel[i, 0])
-                            oy += fac * (vel[j, 1] - vel[i, 1])
-                            oz += fac * (vel[j, 2] - vel[i, 2])
+                dx, dy, dz, r2 = separation2(pos, i, j, length, periodic)
+                if not r2 < r2max:
+                    continue
+                if kind[j] == 2 and not wall_friction:
+                    continue
+                wij = kernel_w(kcode, math.sqrt(r2), h, dim)
+                tx, ty, tz = xsph_term(kind[j], wall_friction, xsph_eps, wij, mass[i], rho[i], mass[j], rho[j],
+                                       vel[i, 0], vel[i, 1], vel[i, 2], vel[j, 0], vel[j, 1], vel[j, 2])
+                ox += tx
+                oy += ty
+                oz += tz
     out[i, 0] = ox
     out[i, 1] = oy
     out[i, 2] = oz
@@ -672,60 +549,9 @@ def _walls(pos_new, pos_old, vel, kind, walls, lo, hi, reflective, segments, nse
     i = cuda.grid(1)
     if i >= pos_new.shape[0]:
         return
-    if walls and kind[i] == 0:
-        back = False
-        mirrored = False
-        for a in range(3):
-            if reflective[a]:
-                if pos_new[i, a] < lo[a] or pos_new[i, a] > hi[a]:
-                    # mirror only if the particle moves outwards
-                    if (pos_new[i, a] < lo[a] and vel[i, a] < 0.0) or (pos_new[i, a] > hi[a] and vel[i, a] > 0.0):
-                        vel[i, a] = -vel[i, a]
-                    if mirror:
-                        wall = lo[a] if pos_new[i, a] < lo[a] else hi[a]
-                        pos_new[i, a] = 2.0 * wall - pos_new[i, a]
-                        mirrored = True
-                    else:
-                        back = True
-        px = pos_old[i, 0]
-        py = pos_old[i, 1]
-        qx = pos_new[i, 0] - px
-        qy = pos_new[i, 1] - py
-        for sg in range(nseg):
-            ax = segments[sg, 0]
-            ay = segments[sg, 1]
-            sx = segments[sg, 2] - ax
-            sy = segments[sg, 3] - ay
-            ln = math.sqrt(sx * sx + sy * sy)
-            nx = -sy / ln
-            ny = sx / ln
-            d_old = (px - ax) * nx + (py - ay) * ny
-            d_new = (pos_new[i, 0] - ax) * nx + (pos_new[i, 1] - ay) * ny
-            # a crossing starts strictly on one side and ends on the line or beyond it
-            if not ((d_old > 0.0 and d_new <= 0.0) or (d_old < 0.0 and d_new >= 0.0)):
-                continue
-            t = d_old / (d_old - d_new)
-            cx = px + t * qx - ax
-            cy = py + t * qy - ay
-            u = (cx * sx + cy * sy) / (ln * ln)
-            if u < 0.0 or u > 1.0:
-                continue
-            vn = vel[i, 0] * nx + vel[i, 1] * ny
-            if vn * (qx * nx + qy * ny) > 0.0:  # mirror the component towards the segment
-                vel[i, 0] -= 2.0 * vn * nx
-                vel[i, 1] -= 2.0 * vn * ny
-            if mirror:
-                pos_new[i, 0] -= 2.0 * d_new * nx
-                pos_new[i, 1] -= 2.0 * d_new * ny
-                mirrored = True
-            else:
-                back = True
-        if mirrored and not back:
-            cuda.atomic.add(hits, 0, 1)
-        if back:
-            for a in range(3):
-                pos_new[i, a] = pos_old[i, a]
-            cuda.atomic.add(hits, 0, 1)
+    if walls and kind[i] == 0 and reflect_particle(i, pos_new, pos_old, vel, lo, hi, reflective, segments, nseg,
+                                                   mirror):
+        cuda.atomic.add(hits, 0, 1)
     for a in range(3):
         if periodic[a]:
             x = pos_new[i, a] - lo[a]

@@ -16,8 +16,8 @@ the CALPHAD functions are separate device functions that NVVM inlines as it sees
 (inlining the whole chain at the IR level into every call site compiled six times slower).
 A separate device function is compiled for the compute capability of the current device,
 so ``tests/gpu/ptx_check.py`` names one (8.0) where there is no GPU. In the simulator the
-twins run as plain Python on the simulator's arrays, which the CPU dispatchers could not
-take.
+twins are the plain Python functions, run on the simulator's arrays (which the CPU
+dispatchers could not take).
 """
 from __future__ import annotations
 
@@ -25,6 +25,8 @@ import types
 
 from numba import cuda
 from numba.core.dispatcher import Dispatcher
+
+from .device import simulator_enabled
 
 _TWINS: dict[int, object] = {}
 
@@ -60,7 +62,13 @@ def device_twin(fn):
     f = types.FunctionType(py.__code__, g, py.__name__, py.__defaults__, py.__closure__)
     f.__doc__ = py.__doc__
     f.__qualname__ = py.__qualname__ + "[cuda]"
-    twin = cuda.jit(device=True, inline=fn.targetoptions.get("inline", "never"))(f)
+    if simulator_enabled():
+        # the simulator would run the device function through its module swap (a lock and a
+        # scan of the function's globals on every call); the CPU source uses no cuda.*, so
+        # the plain Python function is the same computation, many times faster
+        twin = f
+    else:
+        twin = cuda.jit(device=True, inline=fn.targetoptions.get("inline", "never"))(f)
     _TWINS[key] = twin
     return twin
 

@@ -73,6 +73,46 @@ def monaghan_viscosity(vdotr, r2, h, eta2, cbar, inv_rhobar, alpha, beta):
 
 
 @nb.njit(cache=True, inline="always")
+def pair_terms(kcode, h, dim, eta2, alpha, beta, xsph_eps, r, r2, d, v, dvc, i_state, j_state):
+    """The physics of one pair of non-virtual particles i, j (r_ij = x_i − x_j ≠ 0 inside
+    the support), shared by the CPU pair loop :func:`rates` and the CUDA kernel
+    (:mod:`mesosteel.gpu.sph_cuda`), each of which adds the terms up in its own order.
+
+    ``d = (dx, dy, dz)`` = r_ij [m], ``v`` = v_ij [m/s], ``dvc`` = the difference of the
+    continuity velocities [m/s]; ``i_state``, ``j_state`` = (P/ρ² [m⁵/(kg s²)], ρ [kg/m³],
+    c [m/s], T [K], K [W/(m K)]) of each particle. Returns
+
+    ``(gx, gy, gz, term, visc, mphi, vdotg, dvcg, irb, heat, wf)``: ∇_i W_ij [1/m⁴ in 3D], the
+    momentum factor P_i/ρ_i² + P_j/ρ_j² + Π_ij (Eq. 4.11 with Eq. 4.51), Π_ij, −φ_ij (for
+    the time step), v_ij·∇W, Δv_cont·∇W and 1/ρ̄_ij = 2/(ρ_i + ρ_j) (continuity, Eq. 4.21), the heat
+    conduction term K̄_ij (T_i − T_j) r·∇W/(ρ_iρ_j(r² + 0.01h²)) (Eq. 4.76, K̄ the harmonic
+    mean ×2), and the XSPH weight ε W_ij/ρ̄_ij (Eq. 4.57, 0 without XSPH)."""
+    dx, dy, dz = d
+    vx, vy, vz = v
+    pi_r2, rhoi, ci, Ti, ki = i_state
+    pt_r2, rhot, ct, Tt, kt = j_state
+    f = kernel_dwdr_over_r(kcode, r, h, dim)
+    gx = f * dx
+    gy = f * dy
+    gz = f * dz
+    vdotr = vx * dx + vy * dy + vz * dz
+    irb = 2.0 / (rhoi + rhot)  # 1/ρ̄_ij
+    visc = 0.0
+    mphi = 0.0
+    if vdotr < 0.0:
+        visc, mphi = monaghan_viscosity(vdotr, r2, h, eta2, 0.5 * (ci + ct), irb, alpha, beta)
+    term = pi_r2 + pt_r2 + visc
+    vdotg = vx * gx + vy * gy + vz * gz
+    dvcg = dvc[0] * gx + dvc[1] * gy + dvc[2] * gz
+    heat = 0.0
+    if ki > 0.0 and kt > 0.0:
+        kij = 4.0 * ki * kt / (ki + kt)
+        heat = kij * (Ti - Tt) * (dx * gx + dy * gy + dz * gz) / (rhoi * rhot * (r2 + eta2))
+    wf = xsph_eps * irb * kernel_w(kcode, r, h, dim) if xsph_eps > 0.0 else 0.0
+    return gx, gy, gz, term, visc, mphi, vdotg, dvcg, irb, heat, wf
+
+
+@nb.njit(cache=True, inline="always")
 def lennard_jones_over_r(r2, d_m2_s2, r0_m):
     """The virtual-wall repulsion of Eq. 4.58 divided by r: D((r₀/r)¹² − (r₀/r)⁶)/r² [1/s²];
     times the separation vector it is the acceleration [m/s²]. Applied for r < r₀ only."""
@@ -412,41 +452,23 @@ def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, v
                                 xy += ty
                                 xz += tz
                         continue
-                    f = kernel_dwdr_over_r(kcode, r, h, dim)
-                    gx = f * dx
-                    gy = f * dy
-                    gz = f * dz
                     vx = vxi - vel[t, 0]
                     vy = vyi - vel[t, 1]
                     vz = vzi - vel[t, 2]
-                    vdotr = vx * dx + vy * dy + vz * dz
-                    rhot = rho[t]
-                    irb = 2.0 / (rhoi + rhot)  # 1/ρ̄_ij
-                    visc = 0.0
-                    mphi = 0.0
-                    if vdotr < 0.0:
-                        visc, mphi = monaghan_viscosity(vdotr, r2, h, eta2, 0.5 * (ci + c[t]), irb, alpha, beta)
-                        if mphi > pm:
-                            pm = mphi
                     pt_r2 = p_r2[t]
-                    term = pi_r2 + pt_r2 + visc
-                    vdotg = vx * gx + vy * gy + vz * gz
-                    dvc = (vcont[s, 0] - vcont[t, 0]) * gx + (vcont[s, 1] - vcont[t, 1]) * gy \
-                        + (vcont[s, 2] - vcont[t, 2]) * gz
-                    heat = 0.0
-                    if ki > 0.0:
-                        kj = conductivity[ftype[t]]
-                        if kj > 0.0:
-                            kij = 4.0 * ki * kj / (ki + kj)
-                            heat = kij * (Ti - T[t]) * (dx * gx + dy * gy + dz * gz) / (rhoi * rhot * (r2 + eta2))
-                    wf = xsph_eps * irb * kernel_w(kcode, r, h, dim) if xsph else 0.0
+                    gx, gy, gz, term, visc, mphi, vdotg, dvcg, irb, heat, wf = pair_terms(
+                        kcode, h, dim, eta2, alpha, beta, xsph_eps, r, r2, (dx, dy, dz), (vx, vy, vz),
+                        (vcont[s, 0] - vcont[t, 0], vcont[s, 1] - vcont[t, 1], vcont[s, 2] - vcont[t, 2]),
+                        (pi_r2, rhoi, ci, Ti, ki), (pt_r2, rho[t], c[t], T[t], conductivity[ftype[t]]))
+                    if mphi > pm:
+                        pm = mphi
                     mt = mass[t]
                     if ks == 0 or (ks == 3 and kt == 0):
                         ax -= mt * term * gx
                         ay -= mt * term * gy
                         az -= mt * term * gz
                     du += mt * ((pi_r2 + 0.5 * visc) * vdotg + heat)
-                    dr += mt * irb * dvc
+                    dr += mt * irb * dvcg
                     if ks == 0 and xsph:
                         xx -= mt * wf * vx
                         xy -= mt * wf * vy
@@ -458,7 +480,7 @@ def rates(bounds, ext, boff, kmin, dmax, order, start, scell, ncell, pos, vel, v
                             buf[rt, 1] += mi * term * gy
                             buf[rt, 2] += mi * term * gz
                         buf[rt, 3] += mi * ((pt_r2 + 0.5 * visc) * vdotg - heat)
-                        buf[rt, 4] += mi * irb * dvc
+                        buf[rt, 4] += mi * irb * dvcg
                         if kt == 0 and xsph:
                             buf[rt, 5] += mi * wf * vx
                             buf[rt, 6] += mi * wf * vy

@@ -15,6 +15,7 @@ Positions are (N, 3) float64 arrays; unused dimensions are zero and get one cell
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba as nb
@@ -33,13 +34,20 @@ def min_image(d, length, periodic):
 
 
 @nb.njit(cache=True, inline="always")
-def pair_separation(pos, i, j, length, periodic):
-    """``(dx, dy, dz, r)`` of the pair ``x_i − x_j`` [m], each component the nearest
-    periodic image (the preamble of every list-based pair loop)."""
+def separation2(pos, i, j, length, periodic):
+    """``(dx, dy, dz, r²)`` of the pair ``x_i − x_j`` [m, m²], each component the nearest
+    periodic image (the preamble of every pair loop, on the CPU and in the CUDA kernels)."""
     dx = min_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
     dy = min_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
     dz = min_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
-    return dx, dy, dz, np.sqrt(dx * dx + dy * dy + dz * dz)
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz
+
+
+@nb.njit(cache=True, inline="always")
+def pair_separation(pos, i, j, length, periodic):
+    """``(dx, dy, dz, r)`` of the pair ``x_i − x_j`` [m] (:func:`separation2` and its root)."""
+    dx, dy, dz, r2 = separation2(pos, i, j, length, periodic)
+    return dx, dy, dz, math.sqrt(r2)
 
 
 @nb.njit(cache=True)
@@ -101,45 +109,52 @@ def _axis_cell(c, d, ncell, periodic):
     return k
 
 
+@nb.njit(cache=True, inline="always")
+def cell_walk(c, ncell):
+    """The scan around linear cell ``c``: ``(cx, cy, cz, nx, ny, nz)``, its cell coordinates
+    and the cells scanned per axis (3, or the whole axis when it has fewer than 3); the
+    scan visits ``nx·ny·nz`` cells, :func:`walk_cell` ``m`` of them."""
+    n1 = ncell[1]
+    n2 = ncell[2]
+    return (c // (n2 * n1), (c // n2) % n1, c % n2, ncell[0] if ncell[0] < 3 else 3, n1 if n1 < 3 else 3,
+            n2 if n2 < 3 else 3)
+
+
+@nb.njit(cache=True, inline="always")
+def walk_cell(m, walk, ncell, periodic):
+    """Cell ``m`` (0 ≤ m < nx·ny·nz) of the scan ``walk`` of :func:`cell_walk`, x-major (the
+    order in which every pair loop, CPU and CUDA, sums), as a linear index; −1 beyond a
+    closed axis."""
+    cx, cy, cz, nx, ny, nz = walk
+    kx = _axis_cell(cx, m // (ny * nz), ncell[0], periodic[0])
+    ky = _axis_cell(cy, (m // nz) % ny, ncell[1], periodic[1])
+    kz = _axis_cell(cz, m % nz, ncell[2], periodic[2])
+    if kx < 0 or ky < 0 or kz < 0:
+        return -1
+    return (kx * ncell[1] + ky) * ncell[2] + kz
+
+
 @nb.njit(cache=True, parallel=True)
 def _scan(pos, radius, length, periodic, ncell, cid, start, order, offsets, indices, count_only, cap):
     n = pos.shape[0]
     r2max = radius * radius
     counts = np.zeros(n, np.int64)
-    nx = ncell[0] if ncell[0] < 3 else 3
-    ny = ncell[1] if ncell[1] < 3 else 3
-    nz = ncell[2] if ncell[2] < 3 else 3
     for i in nb.prange(n):
-        cz = cid[i] % ncell[2]
-        cy = (cid[i] // ncell[2]) % ncell[1]
-        cx = cid[i] // (ncell[2] * ncell[1])
+        walk = cell_walk(cid[i], ncell)
         m = 0
         base = 0 if count_only else (offsets[i] if cap == 0 else i * cap)
-        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        for a in range(nx):
-            kx = _axis_cell(cx, a, ncell[0], periodic[0])
-            if kx < 0:
+        for q in range(walk[3] * walk[4] * walk[5]):
+            cell = walk_cell(q, walk, ncell, periodic)
+            if cell < 0:
                 continue
-            for b in range(ny):
-                ky = _axis_cell(cy, b, ncell[1], periodic[1])
-                if ky < 0:
+            for s in range(start[cell], start[cell + 1]):
+                j = order[s]
+                if j == i:
                     continue
-                for c in range(nz):
-                    kz = _axis_cell(cz, c, ncell[2], periodic[2])
-                    if kz < 0:
-                        continue
-                    cell = (kx * ncell[1] + ky) * ncell[2] + kz
-                    for s in range(start[cell], start[cell + 1]):
-                        j = order[s]
-                        if j == i:
-                            continue
-                        dx = min_image(xi - pos[j, 0], length[0], periodic[0])
-                        dy = min_image(yi - pos[j, 1], length[1], periodic[1])
-                        dz = min_image(zi - pos[j, 2], length[2], periodic[2])
-                        if dx * dx + dy * dy + dz * dz < r2max:
-                            if not count_only and (cap == 0 or m < cap):
-                                indices[base + m] = j
-                            m += 1
+                if separation2(pos, i, j, length, periodic)[3] < r2max:
+                    if not count_only and (cap == 0 or m < cap):
+                        indices[base + m] = j
+                    m += 1
         counts[i] = m
     return counts
 
@@ -158,38 +173,22 @@ def cell_runs(cell, ncell, periodic, start, runs):
     of :func:`neighbour_list` (cells x-major, then by slot), as half-open slot ranges
     ``runs[k, 0]:runs[k, 1]``; ranges that touch are merged (in 2D the three cells of a
     column are one range). Returns the number of ranges (at most 27)."""
-    n2 = ncell[2]
-    n1 = ncell[1]
-    cz = cell % n2
-    cy = (cell // n2) % n1
-    cx = cell // (n2 * n1)
-    nx = ncell[0] if ncell[0] < 3 else 3
-    ny = n1 if n1 < 3 else 3
-    nz = n2 if n2 < 3 else 3
+    walk = cell_walk(cell, ncell)
     nr = 0
-    for a in range(nx):
-        kx = _axis_cell(cx, a, ncell[0], periodic[0])
-        if kx < 0:
+    for q in range(walk[3] * walk[4] * walk[5]):
+        k = walk_cell(q, walk, ncell, periodic)
+        if k < 0:
             continue
-        for b in range(ny):
-            ky = _axis_cell(cy, b, n1, periodic[1])
-            if ky < 0:
-                continue
-            base = (kx * n1 + ky) * n2
-            for c in range(nz):
-                kz = _axis_cell(cz, c, n2, periodic[2])
-                if kz < 0:
-                    continue
-                s0 = start[base + kz]
-                s1 = start[base + kz + 1]
-                if s1 == s0:
-                    continue
-                if nr > 0 and runs[nr - 1, 1] == s0:
-                    runs[nr - 1, 1] = s1
-                else:
-                    runs[nr, 0] = s0
-                    runs[nr, 1] = s1
-                    nr += 1
+        s0 = start[k]
+        s1 = start[k + 1]
+        if s1 == s0:
+            continue
+        if nr > 0 and runs[nr - 1, 1] == s0:
+            runs[nr - 1, 1] = s1
+        else:
+            runs[nr, 0] = s0
+            runs[nr, 1] = s1
+            nr += 1
     return nr
 
 

@@ -38,18 +38,40 @@ def _coarsen(d, k):
     return d
 
 
+def _shorten_tube(case, half_m, wall_m):
+    """A Sod tube (blocks left, right, left wall, right wall) cut to ``half_m`` either side
+    of its diaphragm at x = 0.75 m, with end walls ``wall_m`` thick."""
+    lo, hi = 0.75 - half_m, 0.75 + half_m
+    for key, b in zip(("left", "right", "wall_l", "wall_r"), case["block"]):
+        b["lo_m"][0], b["hi_m"][0] = {"left": (lo, 0.75), "right": (0.75, hi), "wall_l": (lo - wall_m, lo),
+                                      "wall_r": (hi, hi + wall_m)}[key]
+    case["domain"]["lo_m"][0], case["domain"]["hi_m"][0] = lo - wall_m, hi + wall_m
+
+
 def _tiny(name, cfg):
     case = tomllib.loads((cases_dir() / f"{name}.toml").read_text())
     case.setdefault("run", {})["previews"] = "none"
     if cfg.model == "sph":
         if name == "sph_sod_2d_strip":
             # periodic in y over 0.04 m = 2 supports: the lattice cannot coarsen; the tube is
-            # shortened instead, to 6 cm either side of the diaphragm
-            for key, b in zip(("left", "right", "wall_l", "wall_r"), case["block"]):
-                b["lo_m"][0], b["hi_m"][0] = {"left": (0.69, 0.75), "right": (0.75, 0.81),
-                                              "wall_l": (0.66, 0.69), "wall_r": (0.81, 0.84)}[key]
-            case["domain"]["lo_m"][0], case["domain"]["hi_m"][0] = 0.66, 0.84
+            # shortened instead, to 2 cm either side of the diaphragm
+            _shorten_tube(case, 0.02, 0.02)
             return case
+        if name == "sph_dambreak_square":
+            # a 0.3 m column in a 1.2 x 0.6 m box (the walls' three layers become one at k = 3)
+            case["block"][0]["hi_m"] = [0.3, 0.3]
+            case["domain"]["hi_m"] = [1.2, 0.6]
+            case["block"][1]["hi_m"][0] = 1.2214285714285714
+            case["block"][2]["hi_m"][1] = 0.6
+            case["block"][3]["lo_m"][0], case["block"][3]["hi_m"] = 1.2, [1.2214285714285714, 0.6]
+        if name == "sph_spheric_test2":
+            case["walls"]["layers"] = 1  # at k = 8 three layers would be 0.77 m thick
+        if name == "sph_sod_2d":
+            # 0.3 m either side of the diaphragm, half the periodic height
+            _shorten_tube(case, 0.3, 0.03)
+            case["domain"]["hi_m"][1] = 0.375
+            for b in case["block"]:
+                b["hi_m"][1] = 0.375
         return _coarsen(case, SPH_COARSEN.get(name, 8.0))
     case["grid"]["shape"] = [10] * 3 if len(cfg.grid.shape) == 3 else [16] * len(cfg.grid.shape)
     return case
