@@ -111,8 +111,10 @@ def run_pysph(python: str, case: str, dx: float, steps: int, threads: int) -> di
         p = subprocess.run(base + ["--max-steps", str(k)], env=env, check=True, capture_output=True, text=True)
         wall = time.perf_counter() - t0
         info = json.loads(p.stdout.split("PEERS", 1)[1].strip().splitlines()[0])
-        counts = [int(x) for x in re.findall(r"(\d+) (?:fluid|boundary|obstacle)", p.stdout)]
-        fluid = int(re.search(r"(\d+) fluid", p.stdout).group(1)) if "fluid" in p.stdout else None
+        # its summary: "No of particles:" then "  fluid: N", "  boundary: N", ...
+        counts = [int(x) for x in re.findall(r"^\s*(?:fluid|boundary|obstacle): (\d+)", p.stdout, re.M)]
+        found = re.search(r"^\s*fluid: (\d+)", p.stdout, re.M)
+        fluid = int(found.group(1)) if found else None
         runs.append((wall, info, sum(counts) if counts else None, fluid))
     (w1, i1, n, fluid), (w2, i2, _, _) = runs[1], runs[2]
     nsteps = i2["count"] - i1["count"]
@@ -162,7 +164,6 @@ def dsph_xml(case: str, dx: float, tmax: float) -> str:
       <speedsystem value="0" auto="true" />
       <coefsound value="20" />
       <speedsound value="{c0:.4f}" auto="false" />
-      <coefh value="1.0" />
       <hdp value="1.3" />
       <cflnumber value="0.2" />
     </constantsdef>
@@ -203,7 +204,7 @@ def run_dsph(bindir: Path, case: str, dx: float, steps: int, threads: int, tmp: 
                        text=True)
     if g.returncode != 0:
         raise RuntimeError(g.stdout[-1500:] + g.stderr[-500:])
-    nf = re.search(r"Fluid particles?[^0-9]*([\d.,]+)", g.stdout)
+    nf = re.search(r"Total particles[^\n]*fluid=(\d+)", g.stdout)
     nt = re.search(r"Total particles?[^0-9]*([\d.,]+)", g.stdout) or re.search(r"Particles[^0-9]*([\d.,]+)", g.stdout)
     out = work / "out"
     s = subprocess.run([str(solver), "case", str(out), f"-ompthreads:{threads}", "-sv:csv", f"-tmax:{tmax}",
