@@ -23,6 +23,9 @@ solution: a code with a larger stable dt needs fewer steps for the same physical
 
 PySPH and DualSPHysics are not dependencies: build them apart (docs/performance.md says how);
 a code that is missing is reported and skipped.
+
+``--front TSTAR`` (dambreak2d): instead of timing, run each code to T* = t√(2g/a), a = 1 m the
+column's width, and print its surge front x/a (largest fluid x): the accuracy beside the speed.
 """
 from __future__ import annotations
 
@@ -85,6 +88,48 @@ def run_mesosteel(case: str, dx: float, steps: int, ranks: int, threads: int, tm
             "particles": r["particles"], "fluid": r.get("fluid_particles"), "evaluations": 1,
             "mean_dt": r["mean_dt_s"], "steps": steps, "wall": r["wall_s"],
             "note": f"halo/rank {r.get('halo_particles_per_rank')}"}
+
+
+def front_mesosteel(dx: float, t_end: float, threads: int, tmp: Path) -> float:
+    """Surge front [m] (largest fluid x) of mesosteel's dambreak2d at t_end [s]."""
+    path, _ = mesosteel_case("dambreak2d", dx, tmp)
+    code = ("import sys, json; from mesosteel import driver; "
+            "s = driver.run(sys.argv[1], sys.argv[2], ['sph.end_time_s=' + sys.argv[3], 'run.output_every=10000000'], "
+            "force=True, progress=False); print('FRONT', json.dumps([s['diagnostics']['front_m'], s['time']]))")
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(threads),
+               PYTHONPATH=os.pathsep.join([str(HERE.parent / "src"), os.environ.get("PYTHONPATH", "")]))
+    out = subprocess.run([sys.executable, "-c", code, path, str(tmp / "front_mesosteel"), str(t_end)], env=env,
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out.split("FRONT", 1)[1].strip().splitlines()[0])[0]
+
+
+def front_pysph(python: str, dx: float, t_end: float, threads: int) -> float:
+    mod, setup = _PYSPH["dambreak2d"]
+    code = ("import sys, json; import importlib; m = importlib.import_module(sys.argv[1]); dx = float(sys.argv[2]); "
+            f"{setup}; app.run(sys.argv[3:]); "
+            "f = [pa for pa in app.particles if pa.name == 'fluid'][0]; print('FRONT', float(f.x.max()))")
+    env = dict(os.environ, OMP_WAIT_POLICY="PASSIVE", OMP_NUM_THREADS=str(threads))
+    p = subprocess.run([python, "-c", code, mod, str(dx), "--dx", str(dx), "--openmp", "--disable-output", "--pfreq",
+                        "10000000", "--tf", str(t_end), "-d", str(Path(tempfile.gettempdir()) / "pysph_peers_front")],
+                       env=env, check=True, capture_output=True, text=True)
+    return float(p.stdout.split("FRONT", 1)[1].split()[0])
+
+
+def front_dsph(bindir: Path, dx: float, t_end: float, threads: int, tmp: Path) -> float:
+    work = tmp / "dsph_front"
+    work.mkdir(exist_ok=True)
+    (work / "case_Def.xml").write_text(dsph_xml("dambreak2d", dx, t_end))
+    shutil.copy(bindir / "DsphConfig.xml", work) if (bindir / "DsphConfig.xml").exists() else None
+    env = dict(os.environ, LD_LIBRARY_PATH=str(bindir))
+    subprocess.run([str(next(iter(sorted(bindir.glob("GenCase*linux64"))))), "case_Def", "case", "-save:all"],
+                   cwd=work, env=env, check=True, capture_output=True)
+    out = work / "out"
+    subprocess.run([str(next(iter(sorted(bindir.glob("DualSPHysics*CPU_linux64"))))), "case", str(out),
+                    f"-ompthreads:{threads}", "-sv:csv", f"-tmax:{t_end}", f"-tout:{t_end}"], cwd=work, env=env,
+                   check=True, capture_output=True)
+    last = sorted((out / "data").glob("PartCsv_*.csv"))[-1]
+    data = np.genfromtxt(last, delimiter=";", skip_header=1, usecols=(0, 8))
+    return float(data[data[:, 1] == 3, 0].max())  # Type 3: fluid
 
 
 # ----------------------------------------------------------------------------------------
@@ -231,12 +276,31 @@ def main() -> None:
     ap.add_argument("--pysph", help="python of a venv with PySPH")
     ap.add_argument("--dsph", help="folder with GenCase_linux64 and DualSPHysics5.4CPU_linux64")
     ap.add_argument("--only", default="mesosteel,pysph,dsph")
+    ap.add_argument("--front", type=float, default=None, metavar="TSTAR",
+                    help="dambreak2d only: run each code to T* = t sqrt(2g/a) (a = 1 m) and print its surge front "
+                         "x/a instead of timing")
     args = ap.parse_args()
     dx = args.dx or (0.01 if args.case == "dambreak2d" else 0.0092)
     only = args.only.split(",")
     tmp = Path(tempfile.mkdtemp(prefix="sph_peers_"))
     print(f"sph_peers: {args.case}, dx = {dx} m, {args.steps} steps; {os.cpu_count()} cores, {load()} "
           f"at {time.strftime('%H:%M:%S UTC', time.gmtime())}", flush=True)
+    if args.front is not None:
+        t_end = args.front / np.sqrt(2 * G / 1.0)
+        fronts = {"mesosteel": lambda: front_mesosteel(dx, t_end, args.threads, tmp),
+                  "pysph": lambda: front_pysph(args.pysph, dx, t_end, args.threads) if args.pysph else None,
+                  "dsph": lambda: front_dsph(Path(args.dsph), dx, t_end, args.threads, tmp) if args.dsph else None}
+        for name in only:
+            try:
+                x = fronts[name]()
+            except Exception as exc:  # noqa: BLE001 - a peer that fails is reported
+                print(f"{name}: did not run ({type(exc).__name__}: {str(exc)[-300:]})", flush=True)
+                continue
+            if x is not None:
+                print(f"{name}: surge front x/a = {x:.3f} at T* = {args.front:g} (t = {t_end:.4f} s), {load()}",
+                      flush=True)
+        shutil.rmtree(tmp, ignore_errors=True)
+        return
     rows = []
     jobs = []
     if "mesosteel" in only:
