@@ -26,6 +26,24 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 
+def subunit_state(n: int, grow: int):
+    """A Bainite model with one sub-unit grown for ``grow`` steps at the centre of an n³
+    crystal (400 °C, x = 0.0111, the thesis' §3.4 case): the benchmark state."""
+    from mesosteel.config import load_case
+    from mesosteel.registry import get_model_class
+
+    m = get_model_class("bainite")(load_case({
+        "model": "bainite", "name": "bench", "grid": {"shape": [n, n, n]},
+        "material": {"temperature_K": 673.15, "carbon_mole_fraction": 0.0111, "shear_modulus_Pa": 67e9,
+                     "molar_volume_m3": 1e-6},
+        "carbon": {"diffusivity_ferrite_m2_s": 2e-6, "diffusivity_austenite_m2_s": 2e-7},
+        "microstructure": {"orientations": [[0.0, 0.0, 0.0]]},
+        "nucleation": {"seeds": [{"position": [(n - 1) / 2] * 3, "variant": 1}]},
+    }))
+    m.advance(grow)
+    return m
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=64)
@@ -38,24 +56,14 @@ def main():
 
     if a.threads:
         numba.set_num_threads(a.threads)
-    from mesosteel.config import load_case
     from mesosteel.pf import martensite_theory as th
     from mesosteel.pf.bainite_kernel import carbon_potential, carbon_update, phi_step
     from mesosteel.pf.martensite import _sym6
     from mesosteel.pf.martensite_kernel import step_kernel
-    from mesosteel.registry import get_model_class
 
     n = a.n
-    case = load_case({
-        "model": "bainite", "name": "bench", "grid": {"shape": [n, n, n]},
-        "material": {"temperature_K": 673.15, "carbon_mole_fraction": 0.0111, "shear_modulus_Pa": 67e9,
-                     "molar_volume_m3": 1e-6},
-        "carbon": {"diffusivity_ferrite_m2_s": 2e-6, "diffusivity_austenite_m2_s": 2e-7},
-        "microstructure": {"orientations": [[0.0, 0.0, 0.0]]},
-        "nucleation": {"seeds": [{"position": [(n - 1) / 2] * 3, "variant": 1}]},
-    })
-    m = get_model_class("bainite")(case)
-    m.advance(a.grow)
+    m = subunit_state(n, a.grow)
+    case = m.case
     pf = case.phase_field
     mat = case.material
     # constant-K martensite matrix of the same sub-unit (K at the mean carbon)

@@ -65,19 +65,9 @@ def martensite_state(n: int):
 
 
 def bainite_state(n: int, grow: int):
-    from mesosteel.config import load_case
-    from mesosteel.pf.bainite import Bainite
+    from bainite import subunit_state
 
-    m = Bainite(load_case({
-        "model": "bainite", "name": "bench", "grid": {"shape": [n, n, n]},
-        "material": {"temperature_K": 673.15, "carbon_mole_fraction": 0.0111, "shear_modulus_Pa": 67e9,
-                     "molar_volume_m3": 1e-6},
-        "carbon": {"diffusivity_ferrite_m2_s": 2e-6, "diffusivity_austenite_m2_s": 2e-7},
-        "microstructure": {"orientations": [[0.0, 0.0, 0.0]]},
-        "nucleation": {"seeds": [{"position": [(n - 1) / 2] * 3, "variant": 1}]},
-    }))
-    m.advance(grow)
-    return m
+    return subunit_state(n, grow)
 
 
 def demo_tiles(steps: int):

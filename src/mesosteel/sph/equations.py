@@ -90,7 +90,7 @@ def pair_terms(kcode, h, dim, eta2, alpha, beta, xsph_eps, r, r2, d, v, dvc, i_s
     dx, dy, dz = d
     vx, vy, vz = v
     pi_r2, rhoi, ci, Ti, ki = i_state
-    pt_r2, rhot, ct, Tt, kt = j_state
+    pt_r2, rhot, ct, Tt, kj = j_state
     f = kernel_dwdr_over_r(kcode, r, h, dim)
     gx = f * dx
     gy = f * dy
@@ -105,8 +105,8 @@ def pair_terms(kcode, h, dim, eta2, alpha, beta, xsph_eps, r, r2, d, v, dvc, i_s
     vdotg = vx * gx + vy * gy + vz * gz
     dvcg = dvc[0] * gx + dvc[1] * gy + dvc[2] * gz
     heat = 0.0
-    if ki > 0.0 and kt > 0.0:
-        kij = 4.0 * ki * kt / (ki + kt)
+    if ki > 0.0 and kj > 0.0:
+        kij = 4.0 * ki * kj / (ki + kj)
         heat = kij * (Ti - Tt) * (dx * gx + dy * gy + dz * gz) / (rhoi * rhot * (r2 + eta2))
     wf = xsph_eps * irb * kernel_w(kcode, r, h, dim) if xsph_eps > 0.0 else 0.0
     return gx, gy, gz, term, visc, mphi, vdotg, dvcg, irb, heat, wf
