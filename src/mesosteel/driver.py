@@ -277,7 +277,7 @@ class Run:
             "model": m.case.model, "step": m.step, "time": m.time, "dt": m.dt, "rng": m.rng_state(),
             "history": self.history(), "version": __version__, "ranks": self.comm.size,
         }
-        arrays = m.state_arrays()  # collective: global arrays on rank 0
+        arrays = m.checkpoint_arrays()  # collective: global arrays on rank 0, and the record
         if self.root:
             write_checkpoint(self.out / "checkpoints", m.step, arrays, meta, keep=self.case.run.keep_checkpoints)
 
@@ -466,7 +466,7 @@ def build_model(cfg):
 
 def _restore(model: Model, arrays: dict, meta: dict) -> None:
     try:
-        model.load_state_arrays(arrays)
+        model.restore_arrays(arrays)
     except (ValueError, KeyError, IndexError) as exc:
         raise CheckpointError(f"the checkpoint does not fit this case ({exc}); restart with the case it was "
                               "written by (DIR/case.toml, unchanged)") from None

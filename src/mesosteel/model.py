@@ -23,6 +23,7 @@ import numpy as np
 from .clock import Clock
 from .config import CaseBase
 from .errors import CaseError, ModelRangeError
+from .record import Record, split_record
 
 
 @dataclass
@@ -78,6 +79,7 @@ class Model(ABC):
     def __init__(self, case: CaseBase):
         self.case = case
         self.clock = Clock()     # steps taken and model time: advanced by Clock.run only
+        self.record = Record()   # the series the model reports; saved and restored by the driver
         self.rng = np.random.default_rng(case.run.seed)
 
     @property
@@ -141,12 +143,24 @@ class Model(ABC):
 
     @abstractmethod
     def state_arrays(self) -> dict[str, np.ndarray]:
-        """Every array needed to continue bit-for-bit (RNG, step and time are saved by the
-        driver)."""
+        """Every array needed to continue bit-for-bit (RNG, step, time and the
+        :attr:`record` are saved by the driver)."""
 
     @abstractmethod
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         """Restore the arrays returned by :meth:`state_arrays`."""
+
+    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
+        """What a checkpoint stores for the model: :meth:`state_arrays` (collective) and
+        the :attr:`record`'s series (``record.*``)."""
+        return {**self.state_arrays(), **self.record.arrays()}
+
+    def restore_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore what :meth:`checkpoint_arrays` returned (or a checkpoint written before
+        the record, whose series are among the model's arrays)."""
+        own, _ = split_record(arrays)
+        self.load_state_arrays(own)
+        self.record.load(arrays)
 
     # --- optional ------------------------------------------------------------------
     @property

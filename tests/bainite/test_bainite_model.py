@@ -209,15 +209,15 @@ def test_sheaf_shares_variant_and_restart_is_bit_for_bit():
 
     b = make_model(_sheaf_case())
     b.advance(30)
-    state = {k: np.array(v, copy=True) for k, v in b.state_arrays().items()}
+    state = {k: np.array(v, copy=True) for k, v in b.checkpoint_arrays().items()}
     rng, step, time = b.rng_state(), b.step, b.time
     c = make_model(_sheaf_case())
-    c.load_state_arrays(state)
+    c.restore_arrays(state)
     c.set_rng_state(rng)
     c.step, c.time = step, time
     c.advance(30)
-    for k, v in a.state_arrays().items():
-        np.testing.assert_array_equal(np.asarray(c.state_arrays()[k]), np.asarray(v), err_msg=k)
+    for k, v in a.checkpoint_arrays().items():
+        np.testing.assert_array_equal(np.asarray(c.checkpoint_arrays()[k]), np.asarray(v), err_msg=k)
 
 
 def test_requested_dt_above_limit_is_refused():

@@ -181,7 +181,7 @@ def incomplete(n=32, steps=None, extra=(), case="bainite_incomplete_reaction", w
     s = m.summary()
     x_t0p = s["x_T0prime"]
     lever = (x_t0p - s["x_mean"]) / (x_t0p - s["x_ferrite_mean"])
-    h = m.history
+    h = m.record.table(m._SERIES)
     fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
     t = np.asarray(h["time_s"]) * 1e9
     axs[0].plot(t, h["x_austenite_mean"], label="austenite (φ ≤ 0.5)")

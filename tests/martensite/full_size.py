@@ -139,7 +139,7 @@ def part_boundary(out):
     m.advance(case.run.steps)
     np.save(out / "boundary_ids.npy", m.frame().fields["grain_id"].astype(np.int16))
     np.save(out / "boundary_phi.npy", m.frame().fields["phi"].astype(np.float32))
-    return {"summary": m.summary(), "volume_fraction": {k: list(map(float, v)) for k, v in m.history.items()}}
+    return {"summary": m.summary(), "volume_fraction": {k: list(map(float, v)) for k, v in m.record.table(m._SERIES).items()}}
 
 
 def part_twograins(out):
@@ -153,7 +153,7 @@ def part_twograins(out):
     np.save(out / "twograins_ids.npy", m.frame().fields["grain_id"].astype(np.int16))
     np.save(out / "twograins_phi.npy", m.frame().fields["phi"].astype(np.float32))
     return {"summary": m.summary(), "cells_outside_parent_grain": crossed,
-            "volume_fraction": {k: list(map(float, v)) for k, v in m.history.items()}}
+            "volume_fraction": {k: list(map(float, v)) for k, v in m.record.table(m._SERIES).items()}}
 
 
 def _id_image(ax, ids, phi, n_grains, title):

@@ -82,11 +82,11 @@ def test_restart_is_bit_for_bit():
     kw = dict(boundary_every=7, boundary_max=5)
     a = _two_grains(24, **kw)
     a.advance(30)
-    state = {k: np.array(v, copy=True) for k, v in a.state_arrays().items()}
+    state = {k: np.array(v, copy=True) for k, v in a.checkpoint_arrays().items()}
     rng = a.rng_state()
     a.advance(30)
     b = _two_grains(24, **kw)
-    b.load_state_arrays(state)
+    b.restore_arrays(state)
     b.set_rng_state(rng)
     b.step, b.time = 30, 30 * b.dt
     b.advance(30)

@@ -67,8 +67,8 @@ def assert_same_state(a, b):
             assert np.array_equal(getattr(a, name), getattr(b, name)), name
     for name in a._TABLES:
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
-    for k, v in a.history.items():
-        assert np.array_equal(np.asarray(v), np.asarray(b.history[k]), equal_nan=True), k
+    for k, v in a.record.table(a._SERIES).items():
+        assert np.array_equal(v, b.record.table(b._SERIES)[k], equal_nan=True), k
     assert (a.step, a.time, a.n_plates) == (b.step, b.time, b.n_plates)
 
 

@@ -61,15 +61,15 @@ def test_total_momentum_with_bodies_and_contact():
 def test_restart_bit_for_bit_with_bodies():
     m = periodic_melt_with_discs([([1.0, 1.0], 0.3, [0.3, 0.1])])
     m.advance(5)
-    state = {k: v.copy() for k, v in m.state_arrays().items()}
+    state = {k: v.copy() for k, v in m.checkpoint_arrays().items()}
     step, time = m.step, m.time
     m.advance(10)
     m2 = periodic_melt_with_discs([([1.0, 1.0], 0.3, [0.3, 0.1])])
-    m2.load_state_arrays(state)
+    m2.restore_arrays(state)
     m2.step, m2.time = step, time
     m2.advance(10)
-    for k, v in m.state_arrays().items():
-        np.testing.assert_array_equal(v, m2.state_arrays()[k], err_msg=k)
+    for k, v in m.checkpoint_arrays().items():
+        np.testing.assert_array_equal(v, m2.checkpoint_arrays()[k], err_msg=k)
 
 
 def settling_case(dx, a=12.0, W=80.0, H=200.0, g=0.03, nu=5.0, rho_s=2.0):

@@ -73,7 +73,7 @@ def test_gauges_and_sensors_where_the_test_puts_them(model):
         # P1-P4 on the front face (x = 0.8245), P5-P8 on the top, one spacing out into the liquid
         assert pts[f"P{k + 1}"] == pytest.approx([BOX_HI[0] + DX, SENSOR_Y, dz], abs=1e-4)
         assert pts[f"P{k + 5}"] == pytest.approx([BOX_HI[0] - dz, SENSOR_Y, BOX_HI[2] + DX], abs=1e-4)
-    row = dict(zip(model.probes.columns, model.probes.rows[0]))
+    row = model.record.row("probes", 0)
     # at t = 0: the reservoir gauge reads the column (17 layers), the tank is dry
     assert row["H4_m"] == pytest.approx(17 * DX, abs=0.5 * DX)
     assert row["H1_m"] == row["H2_m"] == row["H3_m"] == 0.0
@@ -100,7 +100,7 @@ STILL = {
 
 def test_probes_read_depth_and_hydrostatic_pressure_of_a_still_tank():
     model = get_model_class("sph")(mesosteel.load_case(STILL))
-    row = dict(zip(model.probes.columns, model.probes.rows[0]))
+    row = model.record.row("probes", 0)
     # the c = 0.5 level of a planar surface lies within half a spacing of it
     assert row["H_m"] == pytest.approx(0.3, abs=0.5 * 0.025)
     # Shepard interpolation of the hydrostatic pressure ρ g (H − z), a linear field, at a

@@ -155,12 +155,12 @@ def test_viscous_restart_bit_for_bit():
     a.vel[:, 0] = 1e-2 * np.sin(K * a.pos[:, 1])
     a._evaluate(a.pos, a.vel, a.u, a.rho, True)
     a.advance(3)
-    saved = a.state_arrays()
+    saved = a.checkpoint_arrays()
     step, time = a.step, a.time
     a.advance(3)
     b = build(data)
-    b.load_state_arrays(saved)
+    b.restore_arrays(saved)
     b.step, b.time = step, time
     b.advance(3)
-    for k, v in a.state_arrays().items():
-        np.testing.assert_array_equal(v, b.state_arrays()[k], err_msg=k)
+    for k, v in a.checkpoint_arrays().items():
+        np.testing.assert_array_equal(v, b.checkpoint_arrays()[k], err_msg=k)

@@ -140,6 +140,8 @@ class SolidificationFlow(Model):
         self.dt = self.pf.dt
         self.n_updates = self.pf.n_updates
         self.clock = self.pf.clock  # the coupled run's steps are the phase field's
+        self.record.attach("pf", self.pf.record)  # the parts' series, saved as record.pf.* and record.sph.*
+        self.record.attach("sph", self.sph.record)
         g = self.pf.grid
         bc = pf.grid.boundary_per_axis()
         self.transfer = Transfer(g.shape[:2], g.spacing, c.h or fl.sph.h_m, c.kernel, lo=[0.0, 0.0],
@@ -454,10 +456,10 @@ class SolidificationFlow(Model):
         sph = self.sph
         b = sph.bodies
         g = float(np.linalg.norm(sph.gravity))
-        if not b.n or g == 0.0 or not sph.body_series:
+        if not b.n or g == 0.0 or not sph.record.n_rows("bodies"):
             return {}
         k = int(np.argmax(b.M))
-        ser = np.array(sph.body_series)
+        ser = sph.record.array("bodies")
         ser = ser[ser[:, 2] == k]
         late = ser[ser[:, 1] >= 0.5 * ser[-1, 1]]
         if late.shape[0] < 2 or late[-1, 1] <= late[0, 1]:

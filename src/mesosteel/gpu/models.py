@@ -262,7 +262,7 @@ class _PlateSteps(_Resident):
 
     @contextlib.contextmanager
     def stepping(self):
-        if self.step == 0 and not self.history["step"]:
+        if self.step == 0 and not self.record.n_rows(self._SERIES):
             self._record()
         yield
 

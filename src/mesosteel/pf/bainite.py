@@ -41,11 +41,10 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..clock import Clock
 from ..config import CaseBase, StrictModel
 from ..crystal import ALLOYS
 from ..errors import CaseError
-from ..model import GridFrame, choose_dt
+from ..model import GridFrame, Model, choose_dt
 from ..parallel.comm import allreduce_array
 from . import martensite_theory as th
 from .bainite_kernel import (carbon_potential, carbon_potential_tiles, carbon_update, carbon_update_tiles,
@@ -235,10 +234,7 @@ class Bainite(Martensite):
     Config = BainiteConfig
 
     def __init__(self, case: BainiteConfig):
-        # Model.__init__ only (the martensite constructor builds a constant-K state)
-        self.case = case
-        self.clock = Clock()
-        self.rng = np.random.default_rng(case.run.seed)
+        Model.__init__(self, case)  # not the martensite constructor: it builds a constant-K state
         from ..thermo import FeC
         from ..thermo import kernels as TK
 
@@ -326,8 +322,8 @@ class Bainite(Martensite):
         self._mob = self.grid.zeros()
         self.w = isotropic_weights()
         self.carbon0 = self.total_carbon()
-        self.history = {k: [] for k in ("step", "time_s", "bainite_fraction", "x_austenite_mean", "x_ferrite_mean",
-                                        "n_subunits", "n_growing", "carbon_rel_change")}
+        self.record.declare(self._SERIES, self._HIST, ints=("step", "n_subunits", "n_growing"),
+                            legacy=("history", "columns"))
 
         # --- time step --------------------------------------------------------------------
         self.dt_limit_phi, self.dt_limit_carbon = self.stability_limits()
@@ -692,15 +688,9 @@ class Bainite(Martensite):
     def _record(self) -> None:
         f, xa, xf = self.phase_compositions()
         n = self.n_plates
-        h = self.history
-        h["step"].append(self.step)
-        h["time_s"].append(self.time)
-        h["bainite_fraction"].append(f)
-        h["x_austenite_mean"].append(xa)
-        h["x_ferrite_mean"].append(xf)
-        h["n_subunits"].append(n)
-        h["n_growing"].append(int(self.active[self.n_grains + 1:self.n_grains + 1 + n].sum()))
-        h["carbon_rel_change"].append(self.total_carbon() / self.carbon0 - 1.0)
+        self.record.add(self._SERIES, (self.step, self.time, f, xa, xf, n,
+                                       int(self.active[self.n_grains + 1:self.n_grains + 1 + n].sum()),
+                                       self.total_carbon() / self.carbon0 - 1.0))
 
     def driving_force_map(self) -> np.ndarray:
         """K(c, T) [J/m³] of every cell (padded array)."""
@@ -774,6 +764,7 @@ class Bainite(Martensite):
                "plate_aspect", "plate_K", "plate_sheaf", "plate_normal_pred", "plate_centre", "sheaf_variant",
                "sheaf_grain", "counts")
     _RANGES = (("phi", -0.1, 1.1), ("c", -1e-6, 1.0))
+    _SERIES = "history"  # the record's series (every analysis.record_every steps) and its columns
     _HIST = ("step", "time_s", "bainite_fraction", "x_austenite_mean", "x_ferrite_mean", "n_subunits", "n_growing",
              "carbon_rel_change")
 
@@ -783,7 +774,6 @@ class Bainite(Martensite):
         out["grain_G"] = self.G
         out["scalars"] = np.array([self.n_plates, self.n_sheaves, self.n_boundary_nuclei], dtype=np.int64)
         out["carbon0"] = np.array([self.carbon0])
-        out["history"] = np.array([self.history[k] for k in self._HIST], dtype=float).reshape(len(self._HIST), -1)
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -795,9 +785,6 @@ class Bainite(Martensite):
         self.n_plates, self.n_sheaves, self.n_boundary_nuclei = (int(v) for v in arrays["scalars"])
         self.carbon0 = float(np.asarray(arrays["carbon0"])[0])
         self._init_tiles(self.tiles.wrap)
-        h = np.asarray(arrays["history"])
-        ints = {"step", "n_subunits", "n_growing"}
-        self.history = {k: [int(v) if k in ints else float(v) for v in h[i]] for i, k in enumerate(self._HIST)}
 
     def diagnostics(self) -> dict[str, float]:
         f, xa, xf = self.phase_compositions()
@@ -835,7 +822,7 @@ class Bainite(Martensite):
         return t
 
     def tables(self) -> dict[str, dict[str, np.ndarray]]:
-        out = {"history": {k: np.asarray(v) for k, v in self.history.items()},
+        out = {"history": self.record.table(self._SERIES),
                "subunits": self.subunits(), "sheaves": self.sheaves()}
         if self.n_plates:
             out["profiles"] = self.line_profiles(0)

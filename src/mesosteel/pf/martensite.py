@@ -306,7 +306,7 @@ class Martensite(GridModel):
         self._ids2 = self.ids.copy()
         self.dforce = self.grid.zeros()
         self.w = isotropic_weights()
-        self.history = {"step": [], "time_s": [], "martensite_fraction": [], "n_plates": []}
+        self.record.declare(self._SERIES, self._HIST, ints=("step", "n_plates"), legacy=("history", "columns"))
 
         # --- time step -------------------------------------------------------------------
         self.dt_limit = self.stability_limit()
@@ -579,7 +579,7 @@ class Martensite(GridModel):
     def stepping(self):
         """A batch of steps: the step-0 record, the tiles rescanned (:meth:`_resume_tiles`),
         one thread on small grids (pf.base)."""
-        if self.step == 0 and not self.history["step"]:
+        if self.step == 0 and not self.record.n_rows(self._SERIES):
             self._record()
         self._resume_tiles()
         with kernel_threads(self.grid.n_cells):
@@ -651,11 +651,12 @@ class Martensite(GridModel):
         update(1, 2, None if T is None else T.halo_tiles(halos, 0))
         update(nx, nx + 1, None if T is None else T.halo_tiles(halos, 1))
 
+    #: the record's series (every ``analysis.record_every`` steps) and its columns
+    _SERIES = "volume_fraction"
+    _HIST = ("step", "time_s", "martensite_fraction", "n_plates")
+
     def _record(self) -> None:
-        self.history["step"].append(self.step)
-        self.history["time_s"].append(self.time)
-        self.history["martensite_fraction"].append(self.martensite_fraction())
-        self.history["n_plates"].append(self.n_plates)
+        self.record.add(self._SERIES, (self.step, self.time, self.martensite_fraction(), self.n_plates))
 
     def martensite_fraction(self) -> float:
         """Fraction of the cells with φ > 0.5 (a count: exact on any number of ranks)."""
@@ -705,8 +706,6 @@ class Martensite(GridModel):
             **self._gather_fields(), **{k: getattr(self, k) for k in self._TABLES},
             "counters": np.array([self.n_plates, self.n_boundary_nuclei], dtype=np.int64),
             "grain_G": self.G,
-            "history": np.array([self.history[k] for k in ("step", "time_s", "martensite_fraction", "n_plates")],
-                                dtype=float).reshape(4, -1),
         }
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -717,9 +716,6 @@ class Martensite(GridModel):
         self.G = np.array(arrays["grain_G"])
         self.n_plates, self.n_boundary_nuclei = (int(v) for v in arrays["counters"])
         self._init_tiles(self.tiles.wrap)
-        h = np.asarray(arrays["history"])
-        self.history = {"step": [int(v) for v in h[0]], "time_s": list(h[1]),
-                        "martensite_fraction": list(h[2]), "n_plates": [int(v) for v in h[3]]}
 
     @property
     def fields(self) -> dict[str, np.ndarray]:
@@ -783,4 +779,4 @@ class Martensite(GridModel):
 
     def tables(self) -> dict[str, dict[str, np.ndarray]]:
         return {"plates": self.plates(),
-                "volume_fraction": {k: np.asarray(v) for k, v in self.history.items()}}
+                "volume_fraction": self.record.table("volume_fraction")}

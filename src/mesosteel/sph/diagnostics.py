@@ -73,14 +73,14 @@ class Diagnostics:
             self.probes.sample(self.step, self.time, self.pos, self.mass, self.rho, self.p, self.kind)
         if self.bubble_type >= 0:
             b = self.bubble_stats()
-            self.bubble_series.append([self.step, self.time, b["x_m"], b["y_m"], b["rise_velocity_m_s"],
-                                       b["circularity"], b["area_m2"]])
+            self.record.add("bubble", (self.step, self.time, b["x_m"], b["y_m"], b["rise_velocity_m_s"],
+                                       b["circularity"], b["area_m2"]))
         b = self.bodies
         for k in range(b.n):
-            self.body_series.append([self.step, self.time, k, *b.X[k], *b.V[k], b.W[k, 2], *b.F_fluid[k]])
+            self.record.add("bodies", (self.step, self.time, k, *b.X[k], *b.V[k], b.W[k, 2], *b.F_fluid[k]))
         e = self.energies()
-        self.series.append([self.step, self.time, self.front_position(), e["kinetic_J"], e["internal_J"],
-                            e["potential_J"], e["total_J"]])
+        self.record.add("series", (self.step, self.time, self.front_position(), e["kinetic_J"], e["internal_J"],
+                                   e["potential_J"], e["total_J"]))
 
     def entropy_produced(self) -> float:
         """Σ m_i ΔS_i [J/K] (per unit length/area in 1D/2D): the entropy produced since the
@@ -159,8 +159,8 @@ class Diagnostics:
         }
         if self.entropy_on:
             out["entropy_produced_J_K"] = self.entropy_produced()
-        if self.bubble_type >= 0 and self.bubble_series:
-            bs = np.array(self.bubble_series)
+        if self.bubble_type >= 0 and self.record.n_rows("bubble"):
+            bs = self.record.array("bubble")
             kv = int(np.argmax(bs[:, 4]))
             kc = int(np.argmin(bs[:, 5]))
             pick = np.unique(np.linspace(0, len(bs) - 1, min(len(bs), 31)).astype(int))
@@ -195,7 +195,7 @@ class Diagnostics:
         if rep.column_width_m is not None and g > 0:
             a = rep.column_width_m
             x0 = rep.front_wall_m if rep.front_wall_m is not None else float(self.lo[0])
-            ser = np.array(self.series)
+            ser = self.record.array("series")
             pick = np.unique(np.linspace(0, len(ser) - 1, min(len(ser), 25)).astype(int))
             out["surge_front"] = {
                 "column_width_m": a,
@@ -208,25 +208,5 @@ class Diagnostics:
 
     @_on_root(dict)
     def tables(self) -> dict[str, dict[str, np.ndarray]]:
-        ser = np.array(self.series, float).reshape(-1, 7)
-        cols = ["step", "time_s", "front_m", "kinetic_J", "internal_J", "potential_J", "total_J"]
-        out = {c: ser[:, k] for k, c in enumerate(cols)}
-        out["step"] = ser[:, 0].astype(np.int64)
-        tabs = {"series": out}
-        if self.bubble_type >= 0:
-            bs = np.array(self.bubble_series, float).reshape(-1, 7)
-            cols = ["step", "time_s", "centroid_x_m", "centroid_y_m", "rise_velocity_m_s", "circularity", "area_m2"]
-            tb = {c: bs[:, k] for k, c in enumerate(cols)}
-            tb["step"] = bs[:, 0].astype(np.int64)
-            tabs["bubble"] = tb
-        if self.bodies.n:
-            bs = np.array(self.body_series, float).reshape(-1, self._BODY_COLS)
-            cols = ["step", "time_s", "body", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "omega_z_rad_s",
-                    "fx_fluid_N", "fy_fluid_N", "fz_fluid_N"]
-            tb = {c: bs[:, k] for k, c in enumerate(cols)}
-            tb["step"] = bs[:, 0].astype(np.int64)
-            tb["body"] = bs[:, 2].astype(np.int64)
-            tabs["bodies"] = tb
-        if self.probes is not None:
-            tabs["probes"] = self.probes.table()
-        return tabs
+        return {name: self.record.table(name) for name in ("series", "bubble", "bodies", "probes")
+                if name in self.record and (name != "bodies" or self.bodies.n)}

@@ -312,7 +312,9 @@ class SPH(ParticleState, Rates, Integrators, Diagnostics, Model):
         if self.colour_type >= 0 and not self.multiphase:
             raise CaseError("surface_tension needs sph.density = \"number_density\" (the multiphase form)")
         self.bubble_type = self._fluid_index(case.report.bubble_fluid, "report.bubble_fluid", names)
-        self.bubble_series: list[list[float]] = []
+        if self.bubble_type >= 0:
+            self.record.declare("bubble", ("step", "time_s", "centroid_x_m", "centroid_y_m", "rise_velocity_m_s",
+                                           "circularity", "area_m2"), legacy=("bubble_series", "rows"))
         self._perimeter0 = None
         self.entropy_on = self.viscous or bool((self.fluids.conductivity > 0).any())
         self.n_capped = 0
@@ -330,12 +332,15 @@ class SPH(ParticleState, Rates, Integrators, Diagnostics, Model):
         self._eos()
         if self.bodies.n:
             self.bodies.loads(self.pos, self.vel, self.mass, self.acc, self.kind)
-        self.body_series: list[list[float]] = []
+        # (a coupled run adds bodies as crystals grow: the series is there from the start)
+        self.record.declare("bodies", self._BODY_COLS, ints=("step", "body"), legacy=("body_series", "rows"))
         self.mass0 = float(self.mass[self.kind != VIRTUAL].sum())
         self.energy0 = self.energies()
         self.dt = self._initial_dt()
-        self.series: list[list[float]] = []
-        self.probes = None if case.probes is None else Probes(case.probes, self.dim, self.lo, self.hi, self.kernel, self.h)
+        self.record.declare("series", ("step", "time_s", "front_m", "kinetic_J", "internal_J", "potential_J",
+                                       "total_J"), legacy=("series", "rows"))
+        self.probes = None if case.probes is None else Probes(case.probes, self.dim, self.lo, self.hi, self.kernel,
+                                                              self.h, self.record)
         self._record()
         comm = get_comm()
         if comm.size > 1:
@@ -435,6 +440,6 @@ class SPH(ParticleState, Rates, Integrators, Diagnostics, Model):
         """Step until ``time_s`` [s] is reached exactly (the last step is shortened).
         Returns the number of steps taken."""
         taken = self.clock.run(self, max_steps, until=time_s)
-        if self.series[-1][0] != self.step:
+        if self.record.row("series")["step"] != self.step:
             self._record()
         return taken

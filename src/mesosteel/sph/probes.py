@@ -101,7 +101,9 @@ def _interpolate(points, offsets, idx, pos, vol, p, code, h, dim, frac, press):
 class Probes:
     """Samples of the ``[probes]`` of a case (rows: step, time, x_min, gauges, pressures)."""
 
-    def __init__(self, cfg: ProbesConfig, dim: int, lo: np.ndarray, hi: np.ndarray, kernel, h: float):
+    def __init__(self, cfg: ProbesConfig, dim: int, lo: np.ndarray, hi: np.ndarray, kernel, h: float, record):
+        """``record``: the model's :class:`~mesosteel.record.Record`, which gets the series
+        ``probes`` (one row per :meth:`sample`)."""
         self.cfg = cfg
         self.dim = dim
         self.kernel = kernel
@@ -135,7 +137,8 @@ class Probes:
         self.points = np.concatenate(pts) if pts else np.zeros((0, 3))
         self.columns = ["step", "time_s", "x_min_m"] + [f"{g.name}_m" for g in cfg.height] + \
                        [f"{p.name}_Pa" for p in cfg.pressure]
-        self.rows: list[list[float]] = []
+        self.record = record
+        record.declare("probes", self.columns, legacy=("probe_rows", "rows"))
 
     def sample(self, step: int, time: float, pos, mass, rho, p, kind) -> None:
         """Append one row from the whole particle set (serial order)."""
@@ -164,17 +167,14 @@ class Probes:
             row.append(float(self.dz * wet[g * self.nz:(g + 1) * self.nz].sum()))
         for k in range(len(self.cfg.pressure)):
             row.append(float(press[base + k]) if wet[base + k] else 0.0)
-        self.rows.append(row)
+        self.record.add("probes", row)
 
     def table(self) -> dict[str, np.ndarray]:
-        a = np.array(self.rows, float).reshape(-1, len(self.columns))
-        out = {c: a[:, k] for k, c in enumerate(self.columns)}
-        out["step"] = a[:, 0].astype(np.int64)
-        return out
+        return self.record.table("probes")
 
     def summary(self) -> dict:
         """Peak of every probe with its time, and the front's arrival at ``arrival_x_m``."""
-        a = np.array(self.rows, float).reshape(-1, len(self.columns))
+        a = self.record.array("probes")
         out: dict = {}
         if a.shape[0] == 0:
             return out
@@ -187,10 +187,3 @@ class Probes:
             out["front_arrival_s"] = float(t[hit[0]]) if hit.size else None
             out["front_arrival_x_m"] = self.cfg.arrival_x_m
         return out
-
-    def state_arrays(self) -> dict[str, np.ndarray]:
-        return {"probe_rows": np.array(self.rows, float).reshape(-1, len(self.columns))}
-
-    def load_state_arrays(self, arrays) -> None:
-        if "probe_rows" in arrays:
-            self.rows = [list(r) for r in np.asarray(arrays["probe_rows"])]

@@ -115,22 +115,19 @@ class ParticleState:
                    "kind": "1", "body": "1"},
         )
 
-    _BODY_COLS = 13  # step, time, body, X (3), V (3), ω_z, F_fluid (3)
+    #: the columns of the record's ``bodies`` series (one row per body and record step)
+    _BODY_COLS = ("step", "time_s", "body", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "omega_z_rad_s",
+                  "fx_fluid_N", "fy_fluid_N", "fz_fluid_N")
     _STATE = ("pos", "vel", "u", "rho", "mass", "acc", "dudt", "drhodt", "dvx", "phimax", "p", "c", "T", "s",
               "phi", "dsdt", "ds")
 
     @_on_root(dict)
     def state_arrays(self) -> dict[str, np.ndarray]:
         out = {k: getattr(self, k).copy() for k in self._STATE}
-        out["series"] = np.array(self.series, float).reshape(-1, 7)
-        out["bubble_series"] = np.array(self.bubble_series, float).reshape(-1, 7)
         out["bubble_scalars"] = np.array([np.nan if self._perimeter0 is None else self._perimeter0])
         out["scalars"] = np.array([self.dt, float(self.stopped), float(self.n_reflections), float(self.n_capped)])
         out["kind"] = self.kind.astype(np.int64)
-        out["body_series"] = np.array(self.body_series, float).reshape(-1, self._BODY_COLS)
         out.update(self.bodies.state_arrays())
-        if self.probes is not None:
-            out.update(self.probes.state_arrays())
         return out
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -143,9 +140,7 @@ class ParticleState:
 
     def _load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         load_float_arrays(self, arrays, self._STATE)
-        self.series = [list(r) for r in np.asarray(arrays["series"])]
-        if "bubble_series" in arrays:
-            self.bubble_series = [list(r) for r in np.asarray(arrays["bubble_series"])]
+        if "bubble_scalars" in arrays:
             p0 = float(np.asarray(arrays["bubble_scalars"])[0])
             self._perimeter0 = None if np.isnan(p0) else p0
         sc = np.asarray(arrays["scalars"])
@@ -153,8 +148,5 @@ class ParticleState:
         self.n_capped = int(sc[3]) if sc.size > 3 else 0
         if "kind" in arrays:
             self.kind[:] = np.asarray(arrays["kind"]).astype(np.int8)
-        if self.probes is not None:
-            self.probes.load_state_arrays(arrays)
         if "body.X" in arrays:
             self.bodies.load_state_arrays(arrays)
-            self.body_series = [list(r) for r in np.asarray(arrays["body_series"])]

@@ -345,7 +345,7 @@ class VdwSPH(Model):
         self._ring = np.zeros(eq.window_steps + 1)
         self.delta_S = float("nan")
         self.equilibrium_step = -1
-        self.series: list[list[float]] = []
+        self.record.declare("series", _SERIES, legacy=("series", "rows"))
         self._record()
 
     # ----------------------------------------------------------------------------------
@@ -555,9 +555,9 @@ class VdwSPH(Model):
 
     def _record(self):
         e = self.energies()
-        self.series.append([self.step, self.time, e["kinetic"], e["internal"], e["total_energy"], e["external_work"],
-                            float(self.sprod.sum()), float(self.ds.sum()), self.mean_temperature(),
-                            float(np.sqrt((self.vel**2).sum(1)).max()), self.delta_S])
+        self.record.add("series", (self.step, self.time, e["kinetic"], e["internal"], e["total_energy"],
+                                   e["external_work"], float(self.sprod.sum()), float(self.ds.sum()),
+                                   self.mean_temperature(), float(np.sqrt((self.vel**2).sum(1)).max()), self.delta_S))
 
     def full_pressure(self) -> np.ndarray:
         """vdW pressure of each particle, P = ρk̄T/(1 − ρb̄) − ρ ρ^a (Eq. 4.71 with the
@@ -586,7 +586,6 @@ class VdwSPH(Model):
         out = {k: getattr(self, k).copy() for k in self._STATE}
         out["ftype"] = self.ftype.copy()
         out["pos_build"] = self._pos_build.copy()
-        out["series"] = np.array(self.series, float).reshape(-1, len(_SERIES))
         out["scalars"] = np.array([self.dt, self.work_ext, float(self.stopped), self.delta_S,
                                    float(self.equilibrium_step)])
         return out
@@ -594,7 +593,6 @@ class VdwSPH(Model):
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         load_float_arrays(self, arrays, self._STATE)
         self.ftype = np.ascontiguousarray(arrays["ftype"], dtype=np.int64)
-        self.series = [list(r) for r in np.asarray(arrays["series"])]
         sc = np.asarray(arrays["scalars"])
         self.dt, self.work_ext, self.stopped = float(sc[0]), float(sc[1]), bool(sc[2])
         self.delta_S, self.equilibrium_step = float(sc[3]), int(sc[4])
@@ -825,9 +823,6 @@ class VdwSPH(Model):
         return tabs
 
     def tables(self) -> dict[str, dict[str, np.ndarray]]:
-        ser = np.array(self.series, float).reshape(-1, len(_SERIES))
-        tab = {c: ser[:, k] for k, c in enumerate(_SERIES)}
-        tab["step"] = ser[:, 0].astype(np.int64)
-        out = {"series": tab}
+        out = {"series": self.record.table("series")}
         out.update(self.profiles())
         return out

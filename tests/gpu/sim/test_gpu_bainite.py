@@ -148,8 +148,8 @@ def _assert_same_bainite(cpu, gpu):
     assert np.abs(cpu.phi - gpu.phi).max() <= TOL
     assert np.abs(cpu.c - gpu.c).max() <= TOL * np.abs(cpu.c).max()
     assert _rel(cpu.dforce, gpu.dforce) <= TOL
-    for k, v in cpu.history.items():
-        assert np.allclose(gpu.history[k], v, rtol=TOL, atol=TOL, equal_nan=True), k
+    for k, v in cpu.record.table(cpu._SERIES).items():
+        assert np.allclose(gpu.record.table(gpu._SERIES)[k], v, rtol=TOL, atol=TOL, equal_nan=True), k
 
 
 @pytest.mark.parametrize("variant", [{}, {"carbon_boundary": "periodic", "mobility": "constant"}],
@@ -178,9 +178,9 @@ def test_bainite_cuda_restart_mid_run():
     f, fc = gpu.frame(), cpu.frame()
     for k in ("phi", "c", "grain_id"):
         assert np.abs(f.fields[k] - fc.fields[k]).max() <= TOL * max(1.0, np.abs(fc.fields[k]).max())
-    saved = {k: np.array(v) for k, v in gpu.state_arrays().items()}
+    saved = {k: np.array(v) for k, v in gpu.checkpoint_arrays().items()}
     again = BainiteCuda(load_case(bainite_case()))
-    again.load_state_arrays(saved)
+    again.restore_arrays(saved)
     again.set_rng_state(gpu.rng_state())
     again.step, again.time = gpu.step, gpu.time
     cpu.advance(2)

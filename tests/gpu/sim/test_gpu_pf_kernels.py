@@ -111,7 +111,8 @@ def _assert_same_martensite(cpu, gpu):
     assert np.array_equal(cpu.ids, gpu.ids)
     assert np.abs(cpu.dforce - gpu.dforce).max() <= TOL * max(1.0, np.abs(cpu.dforce).max())
     assert cpu.n_plates == gpu.n_plates
-    assert cpu.history["martensite_fraction"] == gpu.history["martensite_fraction"]  # counts: exact
+    frac = [m.record.table(m._SERIES)["martensite_fraction"] for m in (cpu, gpu)]
+    assert np.array_equal(*frac)  # counts: exact
 
 
 @pytest.mark.parametrize("stencil,steps", [("isotropic", 5), ("central", 3)])
@@ -127,17 +128,17 @@ def test_martensite_cuda_matches_cpu(stencil, steps):
 
 def test_martensite_cuda_output_and_restart_mid_run():
     """A frame (device → host copy) in the middle changes nothing, and a restart from
-    state_arrays into a fresh CUDA model continues as the uninterrupted CPU run."""
+    checkpoint_arrays into a fresh CUDA model continues as the uninterrupted CPU run."""
     cpu = Martensite(load_case(_martensite_case()))
     gpu = MartensiteCuda(load_case(_martensite_case()))
     cpu.advance(2)
     gpu.advance(2)
     f = gpu.frame()
     assert np.abs(f.fields["phi"] - cpu.frame().fields["phi"]).max() <= TOL
-    saved = {k: np.array(v) for k, v in gpu.state_arrays().items()}
+    saved = {k: np.array(v) for k, v in gpu.checkpoint_arrays().items()}
     rng = gpu.rng_state()
     again = MartensiteCuda(load_case(_martensite_case()))
-    again.load_state_arrays(saved)
+    again.restore_arrays(saved)
     again.set_rng_state(rng)
     again.step, again.time = gpu.step, gpu.time
     cpu.advance(2)

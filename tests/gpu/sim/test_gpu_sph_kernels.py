@@ -153,7 +153,7 @@ def test_walls_match_cpu_reflect_and_wrap(mirror):
 
 def test_sph_model_cuda_backend_matches_cpu_model():
     """SPHCuda through the CPU model's own loop: records every 2 steps, a shortened last
-    step at sph.end_time_s, frames, summary and a restart from state_arrays."""
+    step at sph.end_time_s, frames, summary and a restart from checkpoint_arrays."""
     from mesosteel.gpu import model_class
     from mesosteel.gpu.sph_model import SPHCuda
 
@@ -164,19 +164,19 @@ def test_sph_model_cuda_backend_matches_cpu_model():
     cpu, gpu = build(data), SPHCuda(load_case(data))
     cpu.advance(2)
     gpu.advance(2)
-    saved = {k: np.array(v) for k, v in gpu.state_arrays().items()}
+    saved = {k: np.array(v) for k, v in gpu.checkpoint_arrays().items()}
     cpu.advance(2)  # the third step is shortened to land on end_time_s, the fourth does nothing
     gpu.advance(2)
     assert gpu.stopped and cpu.stopped and gpu.time == cpu.time
     for k in SPHDevice.STATE:
         assert _close(getattr(cpu, k), getattr(gpu, k)), k
-    assert np.allclose(np.array(cpu.series), np.array(gpu.series), rtol=TOL, atol=0)
+    assert np.allclose(cpu.record.array("series"), gpu.record.array("series"), rtol=TOL, atol=0)
     fc, fg = cpu.frame(), gpu.frame()
     for k, v in fc.attributes.items():
         assert _close(v, fg.attributes[k]), k
     assert gpu.summary()["reflections"] == cpu.summary()["reflections"]
     again = SPHCuda(load_case(data))
-    again.load_state_arrays(saved)
-    again.step, again.time = 2, float(np.array(gpu.series)[1, 1])
+    again.restore_arrays(saved)
+    again.step, again.time = 2, gpu.record.row("series", 1)["time_s"]
     again.advance(2)
     assert _close(cpu.pos, again.pos) and _close(cpu.vel, again.vel)
