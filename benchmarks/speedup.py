@@ -88,7 +88,8 @@ def main():
         if a.dense:
             codes["new dense"] = (ROOT / "src", ROOT / "cases" / f"{name}.toml", ["phase_field.active_tiles=false"])
         for label, (src, case, extra) in codes.items():  # compile / load the Numba caches
-            run_once(src, case, work / "warm", [*sets[:1], "run.steps=2", *extra])
+            # one folder per code: an older code's run folder has no run marker, which --force requires
+            run_once(src, case, work / f"warm_{label.replace(' ', '_')}", [*sets[:1], "run.steps=2", *extra])
         times: dict[str, list] = {k: [] for k in codes}
         load0 = os.getloadavg()[0]
         for _ in range(a.repeats):
