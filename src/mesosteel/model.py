@@ -23,7 +23,7 @@ import numpy as np
 from .clock import Clock
 from .config import CaseBase
 from .errors import CaseError, ModelRangeError
-from .record import Record, split_record
+from .record import Record, without_record
 
 
 @dataclass
@@ -158,8 +158,7 @@ class Model(ABC):
     def restore_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         """Restore what :meth:`checkpoint_arrays` returned (or a checkpoint written before
         the record, whose series are among the model's arrays)."""
-        own, _ = split_record(arrays)
-        self.load_state_arrays(own)
+        self.load_state_arrays(without_record(arrays))
         self.record.load(arrays)
 
     # --- optional ------------------------------------------------------------------

@@ -66,9 +66,6 @@ class Record:
     def __contains__(self, name: str) -> bool:
         return name in self._series
 
-    def columns(self, name: str) -> tuple[str, ...]:
-        return self._series[name].columns
-
     def n_rows(self, name: str) -> int:
         return len(self._series[name].rows)
 
@@ -119,7 +116,6 @@ class Record:
                        **{PREFIX + k[len(sub):]: v for k, v in arrays.items() if k.startswith(sub)}})
 
 
-def split_record(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Checkpoint ``arrays`` split into the model's own and the record's (``record.*``)."""
-    own = {k: v for k, v in arrays.items() if not k.startswith(PREFIX)}
-    return own, {k: v for k, v in arrays.items() if k.startswith(PREFIX)}
+def without_record(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Checkpoint ``arrays`` less the record's (``record.*``): the model's own."""
+    return {k: v for k, v in arrays.items() if not k.startswith(PREFIX)}

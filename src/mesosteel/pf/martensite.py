@@ -779,4 +779,4 @@ class Martensite(GridModel):
 
     def tables(self) -> dict[str, dict[str, np.ndarray]]:
         return {"plates": self.plates(),
-                "volume_fraction": self.record.table("volume_fraction")}
+                "volume_fraction": self.record.table(self._SERIES)}
