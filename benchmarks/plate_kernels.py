@@ -91,6 +91,8 @@ def demo_tiles(steps: int):
 
 def problems(n: int, grow: int, demo: int = 0):
     """name -> (callable(kernel module pair) running one step into fresh buffers, outputs)."""
+    from mesosteel.pf import tiles as PK_tiles
+
     mm = martensite_state(n)
     bm = bainite_state(n, grow)
     pf, bpf = mm.case.phase_field, bm.case.phase_field
@@ -107,6 +109,32 @@ def problems(n: int, grow: int, demo: int = 0):
 
     out["martensite isotropic"] = mart(0)
     out["martensite central"] = mart(1)
+    # a filled grain: every austenite cell of the plate's grain holds the plate, φ near its
+    # interior value (the dense relaxation that follows growth, where every tile is active)
+    plate = int(mm.ids.max())
+    fids = np.where(mm.ids == mm.parent[plate], plate, mm.ids)
+    x = np.linspace(0.0, 6.0, fids.size).reshape(fids.shape)
+    fphi = np.where(fids == plate, 0.99 + 0.005 * np.sin(x * 7.0), 0.0)
+    fphi[0], fphi[-1], fphi[:, 0], fphi[:, -1], fphi[:, :, 0], fphi[:, :, -1] = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    fbufs = (fphi.copy(), fids.copy(), mm.dforce.copy())
+
+    def filled(MK, BK, PK):
+        MK.step_kernel(fphi, fids, *fbufs, mm.parent, mm.Q, mm.n_grains, mm.w, 0, mm.a_lap,
+                       mm.a_well, mm.S, pf.mobility, mm.dt, pf.claim_threshold)
+        return fbufs
+
+    out["martensite filled"] = filled
+    ftiles = {}
+
+    def filled16(MK, BK, PK):
+        # the same state in 16³ tiles (phase_field.tile_cells = 16): rows of 16 cells
+        if "t" not in ftiles:
+            ftiles["t"], ftiles["changed"] = PK_tiles.all_tiles(fphi.shape, 16)
+        MK.step_tiles(ftiles["t"], ftiles["t"].size, 16, ftiles["changed"], fphi, fids, *fbufs, mm.parent, mm.Q,
+                      mm.n_grains, mm.w, 0, mm.a_lap, mm.a_well, mm.S, pf.mobility, mm.dt, pf.claim_threshold)
+        return fbufs
+
+    out["martensite filled 16"] = filled16
     bbufs = (bm.phi.copy(), bm.ids.copy(), bm.dforce.copy())
 
     def bphi(MK, BK, PK):

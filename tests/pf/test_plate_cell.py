@@ -68,6 +68,33 @@ def test_other_ids_read_as_zero(stencil):
                                        stencil, 7, phi[2, 3, 3])
 
 
+def test_isotropic_stencil_is_the_weighted_sum_in_table_order():
+    """The 27-point stencil, written out with its weights as constants, gives the bits of
+    its definition: Σ_m w_m e_m φ_m and 6(Σ_m w_m φ_m − φ_c) over the neighbour table in
+    table order, each product added in plain Python floats (IEEE double, the same
+    operations in the same order), on a field with signs, masked neighbours and zeros."""
+    rng = np.random.default_rng(11)
+    phi = rng.normal(0.5, 0.4, SHAPE)
+    phi[rng.random(SHAPE) < 0.2] = 0.0
+    ids = np.where(rng.random(SHAPE) < 0.3, 9, 7).astype(np.int64)
+    offs, wts, ex, ey, ez, _, _ = _nbr()
+    fp, fi = phi.reshape(-1), ids.reshape(-1)
+    for (i, j, k) in [(1, 1, 1), (2, 3, 3), (3, 2, 4), (5, 5, 5)]:
+        c = _flat(i, j, k)
+        pc = float(fp[c])
+        sw = gx = gy = gz = 0.0
+        for m in range(27):
+            q = c + int(offs[m])
+            if fi[q] == 7:
+                wv = float(wts[m]) * float(fp[q])
+                sw += wv
+                gx += float(ex[m]) * wv
+                gy += float(ey[m]) * wv
+                gz += float(ez[m]) * wv
+        want = (gx * 3.0, gy * 3.0, gz * 3.0, 6.0 * (sw - pc))
+        assert PC.masked_stencil((fp, fi), c, _nbr(), 0, 7, pc) == want
+
+
 def test_claim_rule():
     """An austenite cell of grain 1 joins the growing plate of its own grain whose neighbour
     has the largest φ above the threshold; plates of another grain, stopped plates and φ at

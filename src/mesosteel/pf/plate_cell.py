@@ -125,6 +125,42 @@ def _masked(ph, idf, c, a):
     return ph[q] if idf[q] == a else 0.0
 
 
+# D3Q27 weights by the number of non-zero offsets (|di| + |dj| + |dk|), as in
+# :func:`mesosteel.pf.martensite_kernel.isotropic_weights`
+_W0, _W1, _W2, _W3 = 8 / 27, 2 / 27, 1 / 54, 1 / 216
+
+
+@nb.njit(cache=True, inline="always")
+def _row_terms(ph, idf, r, a, w_side, w_mid, ex, ey, acc):
+    """The three neighbours ``r − 1, r, r + 1`` (dk = −1, 0, 1) of one (di, dj) row of the
+    27-point stencil, masked to plate ``a``, added to ``acc = (Σwφ, Σw e_x φ, Σw e_y φ,
+    Σw e_z φ)`` in the order of the neighbour table; ``ex``, ``ey`` are the row's di, dj.
+
+    A masked neighbour adds w·0 = +0, which leaves every sum as it was (a sum that starts
+    at +0 never becomes −0), and a term with e = 0 is left out rather than added as 0·wφ:
+    the sums are those of the table-driven loop bit for bit."""
+    sw, gx, gy, gz = acc
+    for dk in range(-1, 2):
+        q = np.uint64(r + dk)
+        v = ph[q]
+        v = v if idf[q] == a else 0.0
+        wv = (w_mid if dk == 0 else w_side) * v
+        sw += wv
+        if ex == 1:
+            gx += wv
+        elif ex == -1:
+            gx -= wv
+        if ey == 1:
+            gy += wv
+        elif ey == -1:
+            gy -= wv
+        if dk == 1:
+            gz += wv
+        elif dk == -1:
+            gz -= wv
+    return sw, gx, gy, gz
+
+
 @nb.njit(cache=True, inline="always")
 def masked_stencil(fields, c, nbr, stencil, a, pc):
     """(∂φ/∂x, ∂φ/∂y, ∂φ/∂z per grid spacing, ∇²φ·Δx²) at cell ``c`` of plate ``a``: every
@@ -132,23 +168,25 @@ def masked_stencil(fields, c, nbr, stencil, a, pc):
     the cell itself as ``pc``.
 
     ``stencil`` 0: the D3Q27 weights, ∇φ = 3 Σ w e φ, ∇²φ = 6 (Σ w φ − φ_c) (the weights
-    sum to 1); 1: central differences and the 7-point Laplacian."""
+    sum to 1), written out row by row with the weights as constants (the loop over the
+    neighbour table ran at a third of the speed on filled plates); 1: central differences
+    and the 7-point Laplacian."""
     ph = fields[0]
     idf = fields[1]
-    offs, wts, ex, ey, ez = nbr[0], nbr[1], nbr[2], nbr[3], nbr[4]
+    offs = nbr[0]
+    sx, sy = nbr[5], nbr[6]
     if stencil == 0:
-        gx = 0.0
-        gy = 0.0
-        gz = 0.0
-        sw = 0.0
-        for m in range(27):
-            q = np.uint64(c + offs[m])
-            if idf[q] == a:
-                wv = wts[m] * ph[q]
-                sw += wv
-                gx += ex[m] * wv
-                gy += ey[m] * wv
-                gz += ez[m] * wv
+        acc = (0.0, 0.0, 0.0, 0.0)
+        acc = _row_terms(ph, idf, c - sx - sy, a, _W3, _W2, -1, -1, acc)
+        acc = _row_terms(ph, idf, c - sx, a, _W2, _W1, -1, 0, acc)
+        acc = _row_terms(ph, idf, c - sx + sy, a, _W3, _W2, -1, 1, acc)
+        acc = _row_terms(ph, idf, c - sy, a, _W2, _W1, 0, -1, acc)
+        acc = _row_terms(ph, idf, c, a, _W1, _W0, 0, 0, acc)
+        acc = _row_terms(ph, idf, c + sy, a, _W2, _W1, 0, 1, acc)
+        acc = _row_terms(ph, idf, c + sx - sy, a, _W3, _W2, 1, -1, acc)
+        acc = _row_terms(ph, idf, c + sx, a, _W2, _W1, 1, 0, acc)
+        acc = _row_terms(ph, idf, c + sx + sy, a, _W3, _W2, 1, 1, acc)
+        sw, gx, gy, gz = acc
         return gx * 3.0, gy * 3.0, gz * 3.0, 6.0 * (sw - pc)
     vxp = _masked(ph, idf, c + offs[22], a)
     vxm = _masked(ph, idf, c + offs[4], a)
