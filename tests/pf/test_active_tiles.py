@@ -207,3 +207,42 @@ def test_halo_tiles_follow_the_changed_halo_plane():
     a[17, 1, 1] = 0.5  # the other side
     got = {tuple(int(v) for v in np.unravel_index(t, T.nt)) for t in T.halo_tiles({"phi": a}, 1)}
     assert (1, 0, 0) in got and len(got) == 9  # first sight of that plane: the whole layer
+
+
+def _plate_rows(model, size):
+    """Cells in z-rows of ``size``-aligned tiles that hold one plate id: the rows that
+    :func:`mesosteel.pf.plate_cell.plate_row_step` takes."""
+    ids = model.grid.interior(model.ids)
+    n = 0
+    for ka in range(0, ids.shape[2] - size + 1, size):
+        row = ids[:, :, ka:ka + size]
+        n += int(((row == row[:, :, :1]).all(axis=2) & (row[:, :, 0] > model.n_grains)).sum()) * size
+    return n
+
+
+@pytest.mark.parametrize("stencil", ["isotropic", "central"])
+def test_plate_rows_of_16_cells_give_the_dense_bits(stencil):
+    """With 16³ tiles a z-row of 16 cells inside one plate runs as one row loop (which LLVM
+    vectorises) instead of cell by cell: the same bits as the dense update, for both
+    stencils. The single plate's grain is filled with the plate (φ near its interior value,
+    as after growth) between two steps, so that a fifth of the cells lie in such rows (the
+    z-faces are boundary cells: the rows k = 16..31 of the 34 interior planes)."""
+    path = ROOT / "cases" / "martensite_single_plate.toml"
+    extra = {"grid.shape": [24, 24, 34], "run.steps": 30, "phase_field.stencil": stencil}
+
+    def fill(m):
+        ids, phi = m.grid.interior(m.ids), m.grid.interior(m.phi)
+        plate = m.n_grains + 1
+        box = np.zeros(ids.shape, bool)
+        box[4:20, 4:20, :] = True
+        box &= ids == 1
+        x = np.linspace(0.0, 6.0, ids.size).reshape(ids.shape)
+        ids[box] = plate
+        phi[box] = 0.99 + 0.005 * np.sin(7.0 * x[box])
+
+    dense, case = _model(path, False, extra)
+    tiled, _ = _model(path, True, {**extra, "phase_field.tile_cells": 16})
+    _advance(dense, case.run.steps, chunk=5, poke=fill)
+    _advance(tiled, case.run.steps, chunk=5, poke=fill)
+    assert_same_state(dense, tiled)
+    assert _plate_rows(tiled, 16) >= 16**3, _plate_rows(tiled, 16)

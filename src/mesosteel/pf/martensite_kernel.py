@@ -32,7 +32,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .plate_cell import claim_plate, neighbour_table, plate_phi, plate_row
+from .plate_cell import ROW_MIN, claim_plate, neighbour_table, plate_of_row, plate_phi, plate_row, plate_row_step
 from .tiles import TILE, all_tiles, tile_box
 
 _W_ISO = np.zeros((3, 3, 3))
@@ -95,6 +95,35 @@ def martensite_cell(fields, c, nbr, plates, Q, model, phi_new, ids_new, dforce):
     return STEPPED if pn != p0 else KEPT
 
 
+@nb.njit(cache=True, inline="always")
+def _tile_step(fields, box, nbr, plates, Q, model, phn, idn, dff, rows):
+    """The cells of one tile (``box`` of :func:`~mesosteel.pf.tiles.tile_box`), cell by
+    cell, or with ``rows`` (a constant) each z-row that lies in one plate as one
+    :func:`~mesosteel.pf.plate_cell.plate_row_step`; returns (whether a cell changed, the
+    number of cells that joined a plate)."""
+    ia, ib, ja, jb, ka, kb = box
+    sx, sy = nbr[5], nbr[6]
+    n_grains = model[0]
+    ch = False
+    nclaim = 0
+    for i in range(ia, ib):
+        for j in range(ja, jb):
+            base = i * sx + j * sy
+            if rows:
+                a = plate_of_row(fields[1], base, ka, kb, n_grains)
+                if a > 0:
+                    if plate_row_step(fields, base, ka, kb, nbr, model, a, plate_row(Q, a), phn, idn, dff):
+                        ch = True
+                    continue
+            for k in range(ka, kb):
+                r = martensite_cell(fields, base + k, nbr, plates, Q, model, phn, idn, dff)
+                if r == JOINED:
+                    nclaim += 1
+                if r != KEPT:
+                    ch = True
+    return ch, nclaim
+
+
 @nb.njit(cache=True, parallel=True, fastmath=False)
 def step_tiles(tiles, ntiles, tile, changed, phi, ids, phi_new, ids_new, dforce, parent, Q, n_grains, w,
                stencil, a_lap, a_well, scale, mobility, dt, claim, i_lo=1, i_hi=-1):
@@ -138,6 +167,7 @@ def step_tiles(tiles, ntiles, tile, changed, phi, ids, phi_new, ids_new, dforce,
     ntz = (nz + tile - 1) // tile
     i_end = nx + 1 if i_hi < 0 else i_hi
     nclaim = np.zeros(ntiles, dtype=np.int64)
+    rows = tile >= ROW_MIN
     for tt in nb.prange(ntiles):
         t = tiles[tt]
         # the argument tuples are built inside the parallel body (see .plate_cell)
@@ -145,17 +175,13 @@ def step_tiles(tiles, ntiles, tile, changed, phi, ids, phi_new, ids_new, dforce,
         nbr = (offs, wts, ex, ey, ez, sx, sy)
         plates = (parent, grows)
         model = (n_grains, stencil, claim, a_lap, a_well, scale, mobility, dt)
-        ia, ib, ja, jb, ka, kb = tile_box(t, tile, nty, ntz, i_lo, i_end, ny, nz)
-        ch = False
-        for i in range(ia, ib):
-            for j in range(ja, jb):
-                base = i * sx + j * sy
-                for k in range(ka, kb):
-                    r = martensite_cell(fields, base + k, nbr, plates, Q, model, phn, idn, dff)
-                    if r == JOINED:
-                        nclaim[tt] += 1
-                    if r != KEPT:
-                        ch = True
+        box = tile_box(t, tile, nty, ntz, i_lo, i_end, ny, nz)
+        # the row path compiled only into the first call: the cell loop of the second is
+        # the loop of tiles below ROW_MIN without it (docs/performance.md)
+        if rows:
+            ch, nclaim[tt] = _tile_step(fields, box, nbr, plates, Q, model, phn, idn, dff, True)
+        else:
+            ch, nclaim[tt] = _tile_step(fields, box, nbr, plates, Q, model, phn, idn, dff, False)
         if ch:
             changed[t] = 1
     return nclaim.sum()

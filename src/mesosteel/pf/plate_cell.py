@@ -218,7 +218,13 @@ def plate_phi(fields, c, nbr, model, a, p0, q):
     """(φ after one explicit Euler step, S·g [J/m³]) of cell ``c`` in plate ``a``, whose φ
     was ``p0`` (read as 0 for a cell joining the plate in this step) and whose driving
     force matrix here is ``q``: the φ update the martensite and bainite models share."""
-    stencil = model[1]
+    return stencil_phi(fields, c, nbr, model, model[1], a, p0, q)
+
+
+@nb.njit(cache=True, inline="always")
+def stencil_phi(fields, c, nbr, model, stencil, a, p0, q):
+    """:func:`plate_phi` with the stencil given apart from ``model``: a literal stencil lets
+    the compiler drop the other stencil's branch from a row loop (:func:`plate_row_step`)."""
     a_lap, a_well, scale, mobility, dt = model[3], model[4], model[5], model[6], model[7]
     pc = p0 if fields[1][np.uint64(c)] == a else 0.0
     gx, gy, gz, lap = masked_stencil(fields, c, nbr, stencil, a, pc)
@@ -230,3 +236,52 @@ def plate_phi(fields, c, nbr, model, a, p0, q):
 def plate_row(Q, a):
     """Row ``a`` of an (n_ids, 6) matrix table as a tuple (the ``q`` of plate ``a``)."""
     return Q[a, 0], Q[a, 1], Q[a, 2], Q[a, 3], Q[a, 4], Q[a, 5]
+
+
+#: the shortest z-row :func:`plate_row_step` takes: in rows of 8 cells (8³ tiles) the row
+#: loop was slower than the cell-by-cell loop, in rows of 16 faster (docs/performance.md)
+ROW_MIN = 16
+
+
+@nb.njit(cache=True, inline="always")
+def plate_of_row(idf, base, ka, kb, n_grains):
+    """The plate id shared by every cell ``base + ka .. base + kb − 1`` of a z-row, 0 if the
+    row holds another id anywhere (austenite, a boundary, a second plate) or is shorter than
+    :data:`ROW_MIN` cells."""
+    if kb - ka < ROW_MIN:
+        return 0
+    a = idf[np.uint64(base + ka)]
+    if a <= n_grains:
+        return 0
+    for k in range(ka + 1, kb):
+        if idf[np.uint64(base + k)] != a:
+            return 0
+    return a
+
+
+@nb.njit(cache=True, inline="always")
+def plate_row_step(fields, base, ka, kb, nbr, model, a, q, phn, idn, dff):
+    """:func:`plate_phi` on every cell of a z-row of plate ``a`` (all its cells hold ``a``;
+    the plate's matrix ``q`` is the same along the row), written to ``phn``, ``idn``, ``dff``;
+    returns whether any φ changed. The same arithmetic per cell as the cell-by-cell loop; the
+    row loop writes only φ and S·g, so that LLVM can vectorise it across the row."""
+    ph = fields[0]
+    if model[1] == 0:  # one loop per stencil, each with its stencil as a constant
+        for k in range(ka, kb):
+            c = base + k
+            pn, g = stencil_phi(fields, c, nbr, model, 0, a, ph[np.uint64(c)], q)
+            phn[np.uint64(c)] = pn
+            dff[np.uint64(c)] = g
+    else:
+        for k in range(ka, kb):
+            c = base + k
+            pn, g = stencil_phi(fields, c, nbr, model, 1, a, ph[np.uint64(c)], q)
+            phn[np.uint64(c)] = pn
+            dff[np.uint64(c)] = g
+    ch = False
+    for k in range(ka, kb):
+        cu = np.uint64(base + k)
+        idn[cu] = a
+        if phn[cu] != ph[cu]:
+            ch = True
+    return ch
