@@ -124,13 +124,11 @@ def problems(n: int, grow: int, demo: int = 0):
         return fbufs
 
     out["martensite filled"] = filled
-    ftiles = {}
+    # the same state in 16³ tiles (phase_field.tile_cells = 16): rows of 16 cells
+    ftiles, fchanged = PK_tiles.all_tiles(fphi.shape, 16)
 
     def filled16(MK, BK, PK):
-        # the same state in 16³ tiles (phase_field.tile_cells = 16): rows of 16 cells
-        if "t" not in ftiles:
-            ftiles["t"], ftiles["changed"] = PK_tiles.all_tiles(fphi.shape, 16)
-        MK.step_tiles(ftiles["t"], ftiles["t"].size, 16, ftiles["changed"], fphi, fids, *fbufs, mm.parent, mm.Q,
+        MK.step_tiles(ftiles, ftiles.size, 16, fchanged, fphi, fids, *fbufs, mm.parent, mm.Q,
                       mm.n_grains, mm.w, 0, mm.a_lap, mm.a_well, mm.S, pf.mobility, mm.dt, pf.claim_threshold)
         return fbufs
 

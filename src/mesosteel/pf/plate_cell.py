@@ -247,7 +247,7 @@ ROW_MIN = 16
 def plate_of_row(idf, base, ka, kb, n_grains):
     """The plate id shared by every cell ``base + ka .. base + kb − 1`` of a z-row, 0 if the
     row holds another id anywhere (austenite, a boundary, a second plate) or is shorter than
-    :data:`ROW_MIN` cells."""
+    :data:`ROW_MIN` cells (the partial tiles at the far z-face)."""
     if kb - ka < ROW_MIN:
         return 0
     a = idf[np.uint64(base + ka)]
@@ -260,24 +260,28 @@ def plate_of_row(idf, base, ka, kb, n_grains):
 
 
 @nb.njit(cache=True, inline="always")
+def _row_phi(fields, base, ka, kb, nbr, model, stencil, a, q, phn, dff):
+    """φ and S·g of the cells ``base + ka .. base + kb − 1`` of plate ``a`` with the stencil
+    ``stencil`` (a constant at each call site of :func:`plate_row_step`)."""
+    ph = fields[0]
+    for k in range(ka, kb):
+        c = base + k
+        pn, g = stencil_phi(fields, c, nbr, model, stencil, a, ph[np.uint64(c)], q)
+        phn[np.uint64(c)] = pn
+        dff[np.uint64(c)] = g
+
+
+@nb.njit(cache=True, inline="always")
 def plate_row_step(fields, base, ka, kb, nbr, model, a, q, phn, idn, dff):
     """:func:`plate_phi` on every cell of a z-row of plate ``a`` (all its cells hold ``a``;
     the plate's matrix ``q`` is the same along the row), written to ``phn``, ``idn``, ``dff``;
     returns whether any φ changed. The same arithmetic per cell as the cell-by-cell loop; the
     row loop writes only φ and S·g, so that LLVM can vectorise it across the row."""
-    ph = fields[0]
     if model[1] == 0:  # one loop per stencil, each with its stencil as a constant
-        for k in range(ka, kb):
-            c = base + k
-            pn, g = stencil_phi(fields, c, nbr, model, 0, a, ph[np.uint64(c)], q)
-            phn[np.uint64(c)] = pn
-            dff[np.uint64(c)] = g
+        _row_phi(fields, base, ka, kb, nbr, model, 0, a, q, phn, dff)
     else:
-        for k in range(ka, kb):
-            c = base + k
-            pn, g = stencil_phi(fields, c, nbr, model, 1, a, ph[np.uint64(c)], q)
-            phn[np.uint64(c)] = pn
-            dff[np.uint64(c)] = g
+        _row_phi(fields, base, ka, kb, nbr, model, 1, a, q, phn, dff)
+    ph = fields[0]
     ch = False
     for k in range(ka, kb):
         cu = np.uint64(base + k)
