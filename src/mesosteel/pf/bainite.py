@@ -529,7 +529,13 @@ class Bainite(Martensite):
                 continue
             if fer is None:
                 fer, fer_id = ferrite_cells(self.phi, self.ids, first)
-            cells = fer[np.isin(fer_id, first + members)]
+                by_id = np.argsort(fer_id, kind="stable")  # the list grouped by id, C order within
+                sorted_id = fer_id[by_id]
+            # the sheaf's cells in C order (the members' groups, merged): a cost per sheaf
+            # of its own cells, where a mask of the whole list costs all sub-units' cells
+            starts = np.searchsorted(sorted_id, first + members, side="left")
+            stops = np.searchsorted(sorted_id, first + members, side="right")
+            cells = fer[np.sort(np.concatenate([by_id[a:b] for a, b in zip(starts, stops)] + [by_id[:0]]))]
             total, off = self._list_offset(cells)
             if total == 0:
                 continue
