@@ -262,3 +262,18 @@ def test_constant_mobility_runs_and_conserves():
     m.check()
     assert abs(m.total_carbon() / s0 - 1.0) < 1e-10
     assert np.ptp(m.grid.interior(m.c)) > 0      # carbon moved
+
+
+def test_cells_by_id_are_the_masked_cells_in_order():
+    """A sheaf's ferrite cells from the id-grouped list are those of a mask over the
+    whole list, in the same (C) order: members with several cells, one, none, and ids
+    that are absent."""
+    from mesosteel.pf.bainite import CellsById
+
+    rng = np.random.default_rng(3)
+    cells = np.sort(rng.choice(10**6, size=5000, replace=False))  # C order: ascending
+    ids = rng.integers(5, 60, size=cells.size)
+    groups = CellsById(cells, ids)
+    for wanted in ([7], [5, 59, 12], [60, 61], [], list(range(5, 60))):
+        wanted = np.array(wanted, dtype=np.int64)
+        assert np.array_equal(groups.of(wanted), cells[np.isin(ids, wanted)])

@@ -224,6 +224,24 @@ class BainiteConfig(CaseBase):
 # model
 
 
+class CellsById:
+    """A list of cells (flat indices in C order) with an id each, grouped once so that the
+    cells of a few ids come out in C order at a cost of their own number: the same as
+    ``cells[np.isin(ids, wanted)]``, which costs the whole list for every call."""
+
+    def __init__(self, cells: np.ndarray, ids: np.ndarray):
+        self.cells = cells
+        self.order = np.argsort(ids, kind="stable")  # grouped by id, C order within a group
+        self.sorted_ids = ids[self.order]
+
+    def of(self, wanted: np.ndarray) -> np.ndarray:
+        """The cells whose id is in ``wanted``, in the list's order."""
+        starts = np.searchsorted(self.sorted_ids, wanted, side="left")
+        stops = np.searchsorted(self.sorted_ids, wanted, side="right")
+        picked = [self.order[a:b] for a, b in zip(starts, stops)]
+        return self.cells[np.sort(np.concatenate(picked + [self.order[:0]]))]
+
+
 class Bainite(Martensite):
     """Bainitic sub-units and sheaves with carbon partitioning (see the module docstring).
 
@@ -529,13 +547,8 @@ class Bainite(Martensite):
                 continue
             if fer is None:
                 fer, fer_id = ferrite_cells(self.phi, self.ids, first)
-                by_id = np.argsort(fer_id, kind="stable")  # the list grouped by id, C order within
-                sorted_id = fer_id[by_id]
-            # the sheaf's cells in C order (the members' groups, merged): a cost per sheaf
-            # of its own cells, where a mask of the whole list costs all sub-units' cells
-            starts = np.searchsorted(sorted_id, first + members, side="left")
-            stops = np.searchsorted(sorted_id, first + members, side="right")
-            cells = fer[np.sort(np.concatenate([by_id[a:b] for a, b in zip(starts, stops)] + [by_id[:0]]))]
+                groups = CellsById(fer, fer_id)
+            cells = groups.of(first + members)
             total, off = self._list_offset(cells)
             if total == 0:
                 continue
