@@ -535,7 +535,7 @@ class Bainite(Martensite):
         ids = g.interior(self.ids)
         cint = g.interior(self.c)
         # the ferrite cells (φ > 0.5) of all sub-units in C order, and their ids: one scan
-        fer, fer_id = None, None
+        groups = None  # grouped by id (CellsById), made at the first sheaf that tries
         shape = np.array(g.global_shape)
         first = self.n_grains + 1
         lo, hi = ac.distance_cells
@@ -545,9 +545,8 @@ class Bainite(Martensite):
                 continue
             if ac.sequential and np.any(self.active[first + members]):
                 continue
-            if fer is None:
-                fer, fer_id = ferrite_cells(self.phi, self.ids, first)
-                groups = CellsById(fer, fer_id)
+            if groups is None:
+                groups = CellsById(*ferrite_cells(self.phi, self.ids, first))
             cells = groups.of(first + members)
             total, off = self._list_offset(cells)
             if total == 0:
