@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import importlib
+import inspect
 import os
 import shutil
 import statistics
@@ -86,7 +87,14 @@ def demo_tiles(steps: int):
         m.advance(steps)
     finally:
         B.phi_tiles = kernel
-    return seen["args"]
+    args = seen["args"]
+    # in the layout without the growing flags (argument 4), which older revisions lack
+    return args[:4] + args[5:] if _takes_grow(kernel) else args
+
+
+def _takes_grow(kernel) -> bool:
+    """Whether a revision's bainite ``phi_tiles`` takes the per-tile growing flags."""
+    return "grow" in inspect.signature(kernel.py_func).parameters
 
 
 def problems(n: int, grow: int, demo: int = 0):
@@ -179,7 +187,8 @@ def problems(n: int, grow: int, demo: int = 0):
 
         def demo_phi(MK, BK, PK):
             hit = np.zeros_like(args[14])
-            BK.phi_tiles(*args[:7], *dbufs, *args[10:14], hit, *args[15:])
+            grow = (np.zeros_like(args[3]),) if _takes_grow(BK.phi_tiles) else ()
+            BK.phi_tiles(*args[:4], *grow, *args[4:7], *dbufs, *args[10:14], hit, *args[15:])
             return dbufs + (hit,)
 
         out["bainite phi demo tiles"] = demo_phi

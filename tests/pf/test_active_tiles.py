@@ -209,6 +209,56 @@ def test_halo_tiles_follow_the_changed_halo_plane():
     assert (1, 0, 0) in got and len(got) == 9  # first sight of that plane: the whole layer
 
 
+def test_split_flags_step_phi_only_next_to_phi_changes_and_growing_tiles():
+    """With split flags (bainite) a tile where only carbon changed activates its
+    neighbourhood for carbon, but φ is stepped only next to a φ change or a growing tile;
+    the carbon potential (pointwise) only on the changed tiles themselves."""
+    T = ActiveTiles((32, 32, 32), 8, split=True)
+    T.refresh()  # first step: everything, for both fields
+    assert T.tiles.size == T.phi_tiles.size == T.changed_tiles.size == 64
+    T.growing[...] = 0
+    T.refresh()
+    assert T.tiles.size == T.phi_tiles.size == T.changed_tiles.size == 0
+    T.growing[3, 3, 3] = 1  # a growing sub-unit in the far corner
+    T.changed[0, 0, 0] = 1  # carbon moved in the near corner
+    T.refresh()
+    assert T.changed_tiles.tolist() == [0]
+    assert T.tiles.size == 8 and T.phi_tiles.size == 0  # carbon only, far from growth
+    T.changed[2, 2, 2] = 1  # carbon moved next to the growing tile
+    T.refresh()
+    assert T.tiles.size == 27
+    got = {tuple(int(v) for v in np.unravel_index(t, T.nt)) for t in T.phi_tiles}
+    assert got == {(i, j, k) for i in (2, 3) for j in (2, 3) for k in (2, 3)}
+    T.changed_phi[0, 0, 0] = 1  # φ changed: its whole neighbourhood steps φ
+    T.refresh()
+    assert T.tiles.size == T.phi_tiles.size == 8 and T.changed_tiles.tolist() == [0]
+    T.mark_box((30, 30, 30), (31, 31, 31))  # an outside write counts for both fields
+    T.refresh()
+    assert T.phi_tiles.size == 8 and np.ravel_multi_index((3, 3, 3), T.nt) in T.phi_tiles
+
+
+def test_bainite_skips_phi_where_only_carbon_moves():
+    """On the two-grain case's small variant, extended until the carbon has spread, φ is
+    stepped on fewer tiles than carbon, and the result is the dense bits."""
+    path = ROOT / "cases" / "bainite_two_grains.toml"
+    extra = {"run.steps": 200}
+    dense, case = _model(path, False, extra)
+    tiled, _ = _model(path, True, extra)
+    _advance(dense, 200, chunk=50)
+    _advance(tiled, 200, chunk=50)
+    assert_same_state(dense, tiled)
+    T = tiled.tiles
+    assert T.phi_tile_updates < 0.9 * T.tile_updates, (T.phi_tile_updates, T.tile_updates)
+    # every tile that holds a cell of a growing sub-unit is flagged growing (the flags may
+    # keep a stopped one until φ is stepped there again), and not every tile is
+    ids = tiled.grid.interior(tiled.ids)
+    cell = (ids > tiled.n_grains) & (tiled.active[ids] == 1)
+    s = T.size
+    want = cell.reshape(T.nt[0], s, T.nt[1], s, T.nt[2], s).any(axis=(1, 3, 5))
+    assert want.any() and not (want & (T.growing == 0)).any()
+    assert T.growing.sum() < 0.5 * T.n_tiles, T.growing.sum()
+
+
 def _plate_rows(model, size):
     """Cells in z-rows of ``size``-aligned tiles that hold one plate id: the rows that
     :func:`mesosteel.pf.plate_cell.plate_row_step` takes."""

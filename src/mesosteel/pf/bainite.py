@@ -591,6 +591,7 @@ class Bainite(Martensite):
 
     # ----------------------------------------------------------------------------------
     _BUFFERS = (("phi", "_phi2"), ("ids", "_ids2"), ("c", "_c2"))
+    _SPLIT_TILES = True  # φ is not stepped where only carbon moves (mesosteel.pf.tiles)
 
     def take_step(self, dt: float) -> None:
         pf, cb = self.case.phase_field, self.case.carbon
@@ -612,10 +613,12 @@ class Bainite(Martensite):
                 phi_step(*args)
                 carbon_update(self.c, self._mu, self._mob, self._c2, coef, i_lo, i_hi)
             else:
-                changed = T.changed.reshape(-1)
-                phi_tiles(tiles, tiles.size, T.size, changed, *args)
-                carbon_update_tiles(tiles, tiles.size, T.size, changed, self.c, self._mu, self._mob, self._c2,
-                                    coef, i_lo, i_hi)
+                # the φ step on the tiles it needs; the planes next to a halo on all of
+                # theirs (the neighbour slab's growing tiles are not known here)
+                pt = T.phi_tiles if tiles is T.tiles else tiles
+                phi_tiles(pt, pt.size, T.size, T.changed_phi.reshape(-1), T.growing.reshape(-1), *args)
+                carbon_update_tiles(tiles, tiles.size, T.size, T.changed.reshape(-1), self.c, self._mu, self._mob,
+                                    self._c2, coef, i_lo, i_hi)
 
         if self.step > 0:
             self._nucleate(self.step)
@@ -626,8 +629,8 @@ class Bainite(Martensite):
         # (boundary condition) and halos
         pot = (self.phi, self.c, self._mu, self._mob, self.Qa, self.db.bcc, self.Qg, self.db.fcc, constant, Mc,
                self.D_a, self.D_g, self.RT, self.xlo, self.xhi, self.fast_mu)
-        if tiled:
-            carbon_potential_tiles(T.tiles, T.tiles.size, T.size, *pot)
+        if tiled:  # pointwise: only where φ or c changed in the last step
+            carbon_potential_tiles(T.changed_tiles, T.changed_tiles.size, T.size, *pot)
         else:
             carbon_potential(*pot)
         reqs += cg.fill_begin(self._mu) + cg.fill_begin(self._mob)
@@ -669,10 +672,12 @@ class Bainite(Martensite):
         (or boundary), with φ = 0, so that later sub-units can nucleate and grow there."""
         ids = self.grid.interior(self.ids)
         phi = self.grid.interior(self.phi)
-        free = np.isin(ids, pids) & (phi <= 0.5)
+        mine = np.isin(ids, pids)
+        free = mine & (phi <= 0.5)
         ids[free] = self.base_ids[free]
         phi[free] = 0.0
-        self.tiles.mark_mask(free)
+        # all of their cells: the next step writes S·g = 0 into the frozen ones
+        self.tiles.mark_mask(mine)
         self._boundary_list = None  # released cells may return to id 0
 
     # ----------------------------------------------------------------------------------

@@ -175,9 +175,9 @@ def bainite_cell(fields, c, nbr, plates, Q0, P, thermo, model, hit, contact, pos
 
 
 @nb.njit(cache=True, parallel=True)
-def phi_tiles(tiles, ntiles, tile, changed, phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit,
-              centre, hit_r2, n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa, Qg, Pg, vm, e_stored,
-              xlo, xhi, i0=0, i_lo=1, i_hi=-1):
+def phi_tiles(tiles, ntiles, tile, changed, grow, phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active,
+              hit, centre, hit_r2, n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa, Qg, Pg, vm,
+              e_stored, xlo, xhi, i0=0, i_lo=1, i_hi=-1):
     """One explicit Euler step of φ on padded arrays (see the module docstring).
 
     Parameters
@@ -200,7 +200,10 @@ def phi_tiles(tiles, ntiles, tile, changed, phi, ids, c, phi_new, ids_new, dforc
     i_lo, i_hi : padded x-planes ``i_lo .. i_hi − 1`` to update (default all, 1 .. nx)
 
     tiles, ntiles, tile, changed : the tile list (first ``ntiles`` entries, ``tile``³ blocks)
-        and the changed flags, as :func:`mesosteel.pf.martensite_kernel.step_tiles`
+        and the changed flags (φ or id changed), as :func:`mesosteel.pf.martensite_kernel.step_tiles`
+    grow : uint8 per tile; set to 1 on a listed tile that holds a cell of a growing
+        sub-unit after the step, to 0 on a listed tile that holds none and whose planes were
+        all updated (:attr:`mesosteel.pf.tiles.ActiveTiles.growing`)
 
     Returns
     -------
@@ -233,7 +236,9 @@ def phi_tiles(tiles, ntiles, tile, changed, phi, ids, c, phi_new, ids_new, dforc
         thermo = (Qa, Pa, Qg, Pg, vm, e_stored, xlo, xhi)
         contact = (centre, hit_r2)
         ia, ib, ja, jb, ka, kb = tile_box(t, tile, nty, ntz, i_lo, i_end, ny, nz)
+        fa, fb, _, _, _, _ = tile_box(t, tile, nty, ntz, 1, nx + 1, ny, nz)
         ch = False
+        gr = False
         for i in range(ia, ib):
             for j in range(ja, jb):
                 base = i * sx + j * sy
@@ -244,8 +249,15 @@ def phi_tiles(tiles, ntiles, tile, changed, phi, ids, c, phi_new, ids_new, dforc
                         nclaim[tt] += 1
                     if r != KEPT:
                         ch = True
+                    b = idn[np.uint64(base + k)]
+                    if b > n_grains and claimable[b] >= 0:
+                        gr = True
         if ch:
             changed[t] = 1
+        if gr:
+            grow[t] = 1
+        elif ia == fa and ib == fb:
+            grow[t] = 0
     return nclaim.sum()
 
 
@@ -255,9 +267,9 @@ def phi_step(phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P, active, hit, 
     """The dense φ step: :func:`phi_tiles` on every tile (the same arguments after the
     tile list); returns the number of cells that joined a sub-unit."""
     tiles, changed = all_tiles(phi.shape)
-    return phi_tiles(tiles, tiles.size, TILE, changed, phi, ids, c, phi_new, ids_new, dforce, parent, Q0, P,
-                     active, hit, centre, hit_r2, n_grains, w, a_lap, a_well, scale, mobility, dt, claim, Qa, Pa,
-                     Qg, Pg, vm, e_stored, xlo, xhi, i0, i_lo, i_hi)
+    return phi_tiles(tiles, tiles.size, TILE, changed, changed.copy(), phi, ids, c, phi_new, ids_new, dforce,
+                     parent, Q0, P, active, hit, centre, hit_r2, n_grains, w, a_lap, a_well, scale, mobility, dt,
+                     claim, Qa, Pa, Qg, Pg, vm, e_stored, xlo, xhi, i0, i_lo, i_hi)
 
 
 @nb.njit(cache=True, inline="always")

@@ -623,9 +623,12 @@ class Martensite(GridModel):
     #: (current, other) buffer pairs of the stepped fields, by attribute name
     _BUFFERS = (("phi", "_phi2"), ("ids", "_ids2"))
 
+    #: split tile flags for φ and a second field (:mod:`mesosteel.pf.tiles`)
+    _SPLIT_TILES = False
+
     def _init_tiles(self, wrap=(False, False, False)) -> None:
         """Tile flags of this slab (all changed: the first step is dense)."""
-        self.tiles = ActiveTiles(self.grid.shape, self.case.phase_field.tile_cells, wrap)
+        self.tiles = ActiveTiles(self.grid.shape, self.case.phase_field.tile_cells, wrap, self._SPLIT_TILES)
         self._boundary_list = None
 
     def _resume_tiles(self) -> None:

@@ -16,6 +16,15 @@ The plate tables may change between steps only in ways that keep an unchanged ce
 unchanged: a new plate's id appears only in the cells its seed writes (marked changed), and
 a sub-unit that stops growing freezes its cells and can claim no more austenite.
 
+A model with two coupled fields (bainite: φ and carbon) may *split* the flags. The φ step
+keeps its own changed flags (φ or id changed) and a *growing* flag per tile (the tile holds a
+cell of a sub-unit that still grows). A cell's new φ depends on its carbon only if it
+belongs to a growing sub-unit or may join one (a growing cell among its neighbours), so the
+φ step needs only the active tiles next to a φ change or to a growing tile: where only
+carbon moves, through austenite far from any growing sub-unit, φ is not stepped. The
+carbon potential is pointwise, so it needs only the tiles that changed (not their
+neighbours). Both are again exactly the dense update.
+
 :class:`ActiveTiles` holds the per-tile flags of one slab; periodic axes wrap the
 neighbourhood of the tiles (a periodic boundary reads the opposite face). A distributed
 slab learns of changes in its neighbours' planes by comparing the halo planes it receives
@@ -128,7 +137,7 @@ class ActiveTiles:
     outside write touched. ``wrap`` per axis: a periodic axis held whole by this slab.
     """
 
-    def __init__(self, shape, size: int = TILE, wrap=(False, False, False)):
+    def __init__(self, shape, size: int = TILE, wrap=(False, False, False), split: bool = False):
         self.size = int(size)
         self.shape = tuple(int(n) for n in shape)
         self.nt = tuple(-(-n // self.size) for n in self.shape)
@@ -136,17 +145,38 @@ class ActiveTiles:
         self._active = np.zeros(self.nt, dtype=np.uint8)
         self.wrap = np.array(wrap, dtype=np.bool_)
         self.tiles = np.arange(int(np.prod(self.nt)), dtype=np.int64)
+        #: split flags (module docstring): the φ step writes ``changed_phi`` and
+        #: ``growing``, the other field's kernels ``changed``; :meth:`refresh` lists
+        #: ``tiles`` (active for any field), ``changed_tiles`` (changed, undilated) and
+        #: ``phi_tiles`` (the active tiles the φ step needs)
+        self.split = bool(split)
+        if self.split:
+            self.changed_phi = np.ones(self.nt, dtype=np.uint8)
+            self.growing = np.ones(self.nt, dtype=np.uint8)
+            self._need = np.zeros(self.nt, dtype=np.uint8)
+            self.changed_tiles = self.tiles
+            self.phi_tiles = self.tiles
         self._halo: dict[str, np.ndarray] = {}
         self.tile_updates = 0   # tiles listed active, summed over steps (statistics)
+        self.phi_tile_updates = 0
         self.refreshes = 0
 
     @property
     def n_tiles(self) -> int:
         return int(np.prod(self.nt))
 
+    def _marked(self) -> None:
+        """A write from outside the step flagged ``changed``: with split flags, it counts
+        for every field (it may have written any of them)."""
+        if self.split:
+            self.changed_phi |= self.changed
+
     def mark_all(self) -> None:
         """Every tile changed (a new or restored state: the next step is dense)."""
         self.changed[...] = 1
+        if self.split:
+            self.growing[...] = 1
+        self._marked()
         self._halo.clear()
 
     def mark_box(self, lo, hi) -> None:
@@ -154,6 +184,7 @@ class ActiveTiles:
         s = self.size
         sl = tuple(slice(max(int(a), 0) // s, -(-min(int(b), n) // s)) for a, b, n in zip(lo, hi, self.shape))
         self.changed[sl] = 1
+        self._marked()
 
     def mark_mask(self, mask: np.ndarray) -> None:
         """Flag the tiles holding a True cell of the interior-shaped ``mask``."""
@@ -163,6 +194,7 @@ class ActiveTiles:
         pad = [(0, -n % s) for n in mask.shape]
         m = np.pad(mask, pad).reshape(self.nt[0], s, self.nt[1], s, self.nt[2], s)
         self.changed |= m.any(axis=(1, 3, 5)).astype(np.uint8)
+        self._marked()
 
     def mark_differences(self, pairs) -> None:
         """Flag the tiles where the two buffers of any (current, other) pair differ: a
@@ -171,10 +203,21 @@ class ActiveTiles:
         for a, b in pairs:
             if a is not None and b is not None:
                 _differing_tiles(self.changed, self.size, a, b)
+        self._marked()
 
     def refresh(self) -> np.ndarray:
         """The active tiles of this step (flat indices, C order); clears the flags."""
+        if self.split:
+            self.changed |= self.changed_phi
+            self.changed_tiles = np.flatnonzero(self.changed.reshape(-1))
         self.tiles = _dilate(self.changed, self._active, self.wrap)
+        if self.split:
+            # the φ step: the active tiles next to a φ change or to a growing tile
+            self.changed_phi |= self.growing
+            _dilate(self.changed_phi, self._need, self.wrap)
+            self.phi_tiles = self.tiles[self._need.reshape(-1)[self.tiles] != 0]
+            self.changed_phi[...] = 0
+            self.phi_tile_updates += self.phi_tiles.size
         self.changed[...] = 0
         self.tile_updates += self.tiles.size
         self.refreshes += 1
