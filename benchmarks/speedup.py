@@ -13,15 +13,22 @@ Usage::
 
     python benchmarks/speedup.py [--base e9af60f] [--repeats 1] [--cases a,b] [--size CASE=N ...]
                                  [--steps CASE=N ...] [--dense]
+    python benchmarks/speedup.py --base COMMIT --restart RUN_DIR --from-step N --to-step M [--repeats 1]
 
 ``--dense`` times this checkout with ``phase_field.active_tiles = false`` as well (the
-tiles' share of the speed-up).
+tiles' share of the speed-up). ``--restart`` times a stretch of a long run instead: each
+code continues a copy of ``RUN_DIR`` (its outputs hard-linked, only the checkpoint of step
+N) from step N to M, with ``mesosteel run --restart``; the figure is the process' wall
+time, start-up and the final outputs included. The reference must read this checkpoint
+format (a recent commit), and both codes' final fields are compared bit for bit.
 """
 from __future__ import annotations
 
 import argparse
+import filecmp
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -65,6 +72,65 @@ def run_once(src: Path, case: Path, out: Path, sets: list[str]) -> tuple[float, 
     return json.loads((out / "summary.json").read_text())["wall_time_s"], wall
 
 
+def restart_copy(run: Path, dest: Path, step: int) -> None:
+    """``dest``: a run folder like ``run`` whose newest checkpoint is that of ``step``
+    (outputs hard-linked: the writers replace files by renaming, so ``run`` is not touched)."""
+    shutil.rmtree(dest, ignore_errors=True)
+    dest.mkdir(parents=True)
+    for f in run.iterdir():
+        if f.is_file():
+            shutil.copy2(f, dest / f.name)
+        elif f.name != "checkpoints":
+            shutil.copytree(f, dest / f.name, copy_function=os.link)
+    ck = run / "checkpoints" / f"ckpt_{step:08d}.h5"
+    if not ck.is_file():
+        raise SystemExit(f"--from-step: {ck} does not exist")
+    (dest / "checkpoints").mkdir()
+    shutil.copy2(ck, dest / "checkpoints" / ck.name)
+
+
+def time_restarts(a, old: Path, work: Path) -> None:
+    """The ``--restart`` mode: (old, new) alternately ``--repeats`` times."""
+    run = Path(a.restart).resolve()
+    times: dict[str, list[float]] = {"old": [], "new": []}
+    codes = (("old", old / "src"), ("new", ROOT / "src"))
+
+    def restart(label, src, to_step) -> float:
+        dest = work / label
+        restart_copy(run, dest, a.from_step)
+        env = dict(os.environ, PYTHONPATH=str(src))
+        cmd = [sys.executable, "-m", "mesosteel.cli", "run", "--restart", str(dest), "--steps", str(to_step),
+               "--no-progress"]
+        t0 = time.perf_counter()
+        p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        if p.returncode != 0:
+            raise RuntimeError(p.stderr[-2000:])
+        return time.perf_counter() - t0
+
+    for label, src in codes:  # compile / load the Numba caches
+        restart(label, src, a.from_step + 2)
+    for r in range(a.repeats):
+        for label, src in codes:
+            times[label].append(restart(label, src, a.to_step))
+            print(f"round {r + 1} {label}: {times[label][-1]:.1f} s, load {os.getloadavg()[0]:.1f}", flush=True)
+    frames = [sorted((work / label / "fields").glob(f"*_{a.to_step:08d}.h5")) for label in ("old", "new")]
+    same = bool(frames[0]) and all(
+        filecmp.cmp(x, y, shallow=False) or _same_fields(x, y) for x, y in zip(*frames))
+    mo, mn = statistics.median(times["old"]), statistics.median(times["new"])
+    print(f"{run.name} steps {a.from_step}-{a.to_step}: old {mo:.1f} s, new {mn:.1f} s; speed-up {mo / mn:.2f}x; "
+          f"final fields identical: {same}")
+
+
+def _same_fields(x: Path, y: Path) -> bool:
+    import h5py
+    import numpy as np
+
+    with h5py.File(x) as fx, h5py.File(y) as fy:
+        names = []
+        fx.visit(lambda n: names.append(n) if isinstance(fx[n], h5py.Dataset) else None)
+        return all(n in fy and np.array_equal(fx[n][()], fy[n][()]) for n in names)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--base", default="e9af60f", help="commit of the reference code")
@@ -73,12 +139,20 @@ def main():
     ap.add_argument("--size", action="append", default=[], help="CASE=N: grid N^3")
     ap.add_argument("--steps", action="append", default=[], help="CASE=N steps")
     ap.add_argument("--dense", action="store_true", help="also time this code without active tiles")
+    ap.add_argument("--restart", metavar="RUN_DIR", help="time a stretch of a run's restart instead")
+    ap.add_argument("--from-step", type=int, help="with --restart: the checkpoint's step")
+    ap.add_argument("--to-step", type=int, help="with --restart: the last step")
     a = ap.parse_args()
     sizes = {k: int(v) for k, v in (s.split("=") for s in a.size)}
     steps = {k: int(v) for k, v in (s.split("=") for s in a.steps)}
     old = base_tree(a.base)
     work = Path(tempfile.mkdtemp(prefix="speedup-"))
     print(f"reference {a.base} ({old}), new {ROOT}; {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f}")
+    if a.restart:
+        if a.from_step is None or a.to_step is None:
+            raise SystemExit("--restart needs --from-step and --to-step")
+        time_restarts(a, old, work)
+        return
     rows = []
     for name in a.cases.split(","):
         n, st = sizes.get(name, DEFAULTS[name][0]), steps.get(name, DEFAULTS[name][1])
