@@ -75,3 +75,25 @@ def test_particle_series_read_by_vtk(tmp_path):
     assert v.shape == (50, 3) and np.allclose(v[:, :2], ours["attributes"]["velocity"][:, :2])
     ft = vtk_to_numpy(pd.GetPointData().GetArray("fluid_type"))
     assert ft.min() == -1
+
+
+def test_series_follows_a_rewritten_file(tmp_path):
+    """Each file's block is read once and kept; a file written again (a restarted run
+    replaces its later outputs) is described anew."""
+    from mesosteel.model import GridFrame
+
+    def frame(names):
+        return GridFrame(fields={n: np.zeros((4, 3, 2)) for n in names}, spacing=(1.0,) * 3, length_unit="m",
+                         units={n: "1" for n in names})
+
+    entries = [(0, 0.0, "fields/fields_00000000.h5"), (5, 0.5, "fields/fields_00000005.h5")]
+    for (step, t, rel), names in zip(entries, (["phi"], ["phi"])):
+        write_frame(tmp_path / rel, frame(names), step, t)
+    write_xdmf(tmp_path / "fields.xdmf", entries)
+    assert "carbon" not in (tmp_path / "fields.xdmf").read_text()
+    write_frame(tmp_path / entries[1][2], frame(["phi", "carbon"]), 5, 0.5)
+    write_xdmf(tmp_path / "fields.xdmf", entries)
+    text = (tmp_path / "fields.xdmf").read_text()
+    assert text.count("fields_00000005.h5:/carbon") == 1 and text.count(":/phi") == 2
+    r = _reader(tmp_path / "fields.xdmf")
+    assert _times(r) == pytest.approx([0.0, 0.5])

@@ -104,20 +104,35 @@ def _xdmf_type(arr: np.ndarray) -> tuple[str, int]:
     raise TypeError(f"cannot describe dtype {arr.dtype} in XDMF")
 
 
+#: the XDMF block of each HDF5 file described so far, by (file, its modification time and
+#: size, relpath, time): a run rewrites its series at every output, and reading every
+#: earlier file again made a run's outputs cost O(outputs²)
+_BLOCKS: dict[tuple, str] = {}
+_BLOCKS_MAX = 65536
+
+
+def _block(base: Path, rel: str, time: float) -> str:
+    fn = base / rel
+    st = fn.stat()
+    key = (str(fn.resolve()), st.st_ino, st.st_mtime_ns, st.st_size, rel, float(time))
+    xml = _BLOCKS.get(key)
+    if xml is None:
+        with h5py.File(fn, "r") as f:
+            xml = _grid_xml(f, rel, time) if f.attrs["kind"] == "fields" else _particles_xml(f, rel, time)
+        if len(_BLOCKS) >= _BLOCKS_MAX:
+            _BLOCKS.clear()
+        _BLOCKS[key] = xml
+    return xml
+
+
 def write_xdmf(path: Path, entries: list[tuple[int, float, str]]) -> None:
     """Write the XDMF time series of the HDF5 files ``entries`` = [(step, time, relpath)].
 
-    The structure of each file is read from the file itself.
+    The structure of each file is read from the file itself (once: a file's block is kept
+    while the file is unchanged).
     """
-    grids = []
     base = path.parent
-    for step, time, rel in entries:
-        with h5py.File(base / rel, "r") as f:
-            if f.attrs["kind"] == "fields":
-                grids.append(_grid_xml(f, rel, time))
-            else:
-                grids.append(_particles_xml(f, rel, time))
-    body = "\n".join(grids)
+    body = "\n".join(_block(base, rel, time) for _, time, rel in entries)
     text = (
         '<?xml version="1.0" ?>\n'
         '<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n'
