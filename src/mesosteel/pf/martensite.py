@@ -594,7 +594,9 @@ class Martensite(GridModel):
         """Refresh the active tiles and size the thread count to them (active tiles only)."""
         if self.case.phase_field.active_tiles:
             self.tiles.refresh()
-            numba.set_num_threads(self.tiles.threads(self._most_threads))
+            n = self.tiles.threads(self._most_threads)
+            if n != numba.get_num_threads():
+                numba.set_num_threads(n)
 
     def take_step(self, dt: float) -> None:
         g = self.grid

@@ -91,6 +91,31 @@ def _dilate(changed, active, wrap):
     return np.flatnonzero(active.reshape(-1))
 
 
+@nb.njit(cache=True)
+def _refresh_split(changed, changed_phi, growing, active, need, wrap):
+    """The split flags' lists (:meth:`ActiveTiles.refresh`): (changed tiles, active
+    tiles, the active tiles the φ step needs); clears both changed flags."""
+    flat = changed.reshape(-1)
+    fphi = changed_phi.reshape(-1)
+    fgrow = growing.reshape(-1)
+    for t in range(flat.size):
+        if fphi[t]:
+            flat[t] = 1
+    changed_tiles = np.flatnonzero(flat)
+    tiles = _dilate(changed, active, wrap)
+    for t in range(fphi.size):
+        if fgrow[t]:
+            fphi[t] = 1
+    _dilate(changed_phi, need, wrap)
+    fneed = need.reshape(-1)
+    keep = np.empty(tiles.size, dtype=np.bool_)
+    for n in range(tiles.size):
+        keep[n] = fneed[tiles[n]] != 0
+    flat[:] = 0
+    fphi[:] = 0
+    return changed_tiles, tiles, tiles[keep]
+
+
 @nb.njit(cache=True, parallel=True)
 def _differing_tiles(changed, tile, a, b):
     """Set ``changed`` on every tile where padded arrays ``a`` and ``b`` differ (interior)."""
@@ -208,17 +233,13 @@ class ActiveTiles:
     def refresh(self) -> np.ndarray:
         """The active tiles of this step (flat indices, C order); clears the flags."""
         if self.split:
-            self.changed |= self.changed_phi
-            self.changed_tiles = np.flatnonzero(self.changed.reshape(-1))
-        self.tiles = _dilate(self.changed, self._active, self.wrap)
-        if self.split:
             # the φ step: the active tiles next to a φ change or to a growing tile
-            self.changed_phi |= self.growing
-            _dilate(self.changed_phi, self._need, self.wrap)
-            self.phi_tiles = self.tiles[self._need.reshape(-1)[self.tiles] != 0]
-            self.changed_phi[...] = 0
+            self.changed_tiles, self.tiles, self.phi_tiles = _refresh_split(
+                self.changed, self.changed_phi, self.growing, self._active, self._need, self.wrap)
             self.phi_tile_updates += self.phi_tiles.size
-        self.changed[...] = 0
+        else:
+            self.tiles = _dilate(self.changed, self._active, self.wrap)
+            self.changed[...] = 0
         self.tile_updates += self.tiles.size
         self.refreshes += 1
         return self.tiles
