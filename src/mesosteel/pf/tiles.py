@@ -190,26 +190,26 @@ class ActiveTiles:
     def n_tiles(self) -> int:
         return int(np.prod(self.nt))
 
-    def _marked(self) -> None:
-        """A write from outside the step flagged ``changed``: with split flags, it counts
-        for every field (it may have written any of them)."""
-        if self.split:
-            self.changed_phi |= self.changed
+    @property
+    def _flags(self) -> tuple[np.ndarray, ...]:
+        """The changed flags a write from outside the step sets: with split flags, those of
+        every field (the write may have touched any of them)."""
+        return (self.changed, self.changed_phi) if self.split else (self.changed,)
 
     def mark_all(self) -> None:
         """Every tile changed (a new or restored state: the next step is dense)."""
-        self.changed[...] = 1
+        for f in self._flags:
+            f[...] = 1
         if self.split:
             self.growing[...] = 1
-        self._marked()
         self._halo.clear()
 
     def mark_box(self, lo, hi) -> None:
         """Flag the tiles of interior cells ``lo[d] <= i < hi[d]`` (local indices)."""
         s = self.size
         sl = tuple(slice(max(int(a), 0) // s, -(-min(int(b), n) // s)) for a, b, n in zip(lo, hi, self.shape))
-        self.changed[sl] = 1
-        self._marked()
+        for f in self._flags:
+            f[sl] = 1
 
     def mark_mask(self, mask: np.ndarray) -> None:
         """Flag the tiles holding a True cell of the interior-shaped ``mask``."""
@@ -217,18 +217,20 @@ class ActiveTiles:
             return
         s = self.size
         pad = [(0, -n % s) for n in mask.shape]
-        m = np.pad(mask, pad).reshape(self.nt[0], s, self.nt[1], s, self.nt[2], s)
-        self.changed |= m.any(axis=(1, 3, 5)).astype(np.uint8)
-        self._marked()
+        m = np.pad(mask, pad).reshape(self.nt[0], s, self.nt[1], s, self.nt[2], s).any(axis=(1, 3, 5))
+        for f in self._flags:
+            f |= m
 
     def mark_differences(self, pairs) -> None:
         """Flag the tiles where the two buffers of any (current, other) pair differ: a
         write from outside the model's step (both buffers agree on every tile that did not
         change in the last step)."""
+        diff = np.zeros(self.nt, dtype=np.uint8)
         for a, b in pairs:
             if a is not None and b is not None:
-                _differing_tiles(self.changed, self.size, a, b)
-        self._marked()
+                _differing_tiles(diff, self.size, a, b)
+        for f in self._flags:
+            f |= diff
 
     def refresh(self) -> np.ndarray:
         """The active tiles of this step (flat indices, C order); clears the flags."""
